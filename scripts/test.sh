@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# Sets everything up in a fresh virtual environment (.venv) and runs the test suite.
+#   bash scripts/test.sh            # the CI suite (excludes tests marked slow)
+#   bash scripts/test.sh -m slow    # the slow learning tests
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PYTHON="${PYTHON:-python3}"
+if [ ! -x .venv/bin/python ]; then
+  "$PYTHON" -m venv .venv
+fi
+.venv/bin/python -m pip install --quiet --disable-pip-version-check -e '.[test]'
+export MUJOCO_GL="${MUJOCO_GL:-disable}" JAX_PLATFORMS="${JAX_PLATFORMS:-cpu}"
+exec .venv/bin/python -m pytest -q "$@"

@@ -1,0 +1,1 @@
+"""Test helpers (fake environments) that the test suite and users' own tests can share."""

@@ -1,0 +1,84 @@
+import csv
+import io
+
+import numpy as np
+import pytest
+
+from sdpg_control import core, counting, environment_loop, loggers
+from sdpg_control.replay import NStepAdder, ReplayBuffer
+from sdpg_control.testing import fakes
+
+
+class _Actor(core.Actor):
+  def __init__(self, adder=None):
+    self._adder = adder
+    self.updates = 0
+
+  def select_action(self, observation):
+    return np.zeros(2, np.float32)
+
+  def observe_first(self, timestep):
+    if self._adder:
+      self._adder.add_first(timestep)
+
+  def observe(self, action, next_timestep):
+    if self._adder:
+      self._adder.add(action, next_timestep)
+
+  def update(self):
+    self.updates += 1
+
+
+def test_episode_return_is_sum_of_rewards_and_counts():
+  env = fakes.FakeEnvironment(rewards=[1.0, -2.0, 0.5, 4.0], episode_length=4)
+  counter = counting.Counter()
+  actor = _Actor()
+  loop = environment_loop.EnvironmentLoop(env, actor, counter=counter, label="train")
+  results = loop.run(num_episodes=2)
+  assert [r["episode_return"] for r in results] == [3.5, 3.5]  # 1 - 2 + 0.5 + 4
+  assert results[-1]["train_steps"] == 8 and results[-1]["train_episodes"] == 2
+  assert actor.updates == 8
+
+
+def test_evaluation_loop_adds_nothing_to_replay():
+  buffer = ReplayBuffer(100, 3, 2)
+  train_actor = _Actor(NStepAdder(buffer.add, 1, 0.99))
+  eval_actor = _Actor(adder=None)
+  env = fakes.FakeEnvironment(episode_length=5)
+  environment_loop.EnvironmentLoop(env, train_actor, label="train").run(num_episodes=1)
+  assert len(buffer) == 5
+  evaluation = environment_loop.EnvironmentLoop(env, eval_actor, label="eval", should_update=False)
+  evaluation.run(num_episodes=3)
+  assert len(buffer) == 5 and eval_actor.updates == 0
+
+
+def test_csv_logger_fixed_columns_and_append(tmp_path):
+  logger = loggers.CSVLogger(str(tmp_path), "train")
+  logger.write({"step": 1, "loss": np.float32(0.5)})
+  logger.write({"step": 2})
+  with pytest.raises(ValueError, match="not among the columns"):
+    logger.write({"step": 3, "surprise": 1.0})
+  logger.close()
+  again = loggers.CSVLogger(str(tmp_path), "train")  # a resumed run appends under the same header
+  again.write({"step": 4, "loss": 0.25})
+  again.close()
+  rows = list(csv.DictReader(open(tmp_path / "train.csv")))
+  assert [r["step"] for r in rows] == ["1", "2", "4"]
+  assert rows[0]["loss"] == "0.5" and rows[1]["loss"] == "" and rows[2]["loss"] == "0.25"
+
+
+def test_time_filter_and_dispatcher():
+  clock = iter([0.0, 0.5, 1.2, 1.3, 2.5]).__next__
+  out = io.StringIO()
+  rows = []
+
+  class _List(loggers.Logger):
+    def write(self, data):
+      rows.append(dict(data))
+
+  logger = loggers.Dispatcher([loggers.TimeFilter(loggers.TerminalLogger("train", out), 1.0, clock=clock), _List()])
+  for i in range(5):
+    logger.write({"step": i})
+  assert len(rows) == 5
+  printed = out.getvalue().strip().splitlines()
+  assert printed == ["[Train] Step = 0", "[Train] Step = 2", "[Train] Step = 4"]
