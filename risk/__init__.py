@@ -1,0 +1,15 @@
+"""Risk measures of return distributions (higher is better), pure jnp, reusable by any agent.
+
+    import risk
+    measure = risk.parse("cvar0.1")
+    measure.from_samples(z)                 # z[..., N], any order
+    measure.from_quantiles(q)               # q[..., N] at tau_hat_i = (2i - 1) / (2N)
+    measure.from_categorical(probs, atoms)  # probs[..., K], atoms[K] ascending
+
+Depends on jax (and numpy for the episode report) only. See risk/README.md for the conventions.
+"""
+from risk import distortions, measures
+from risk.report import episode_risk_report, format_report
+from risk.spec import RiskMeasure, allowed_specs, parse
+
+__all__ = ["RiskMeasure", "allowed_specs", "distortions", "episode_risk_report", "format_report", "measures", "parse"]

@@ -1,0 +1,180 @@
+"""The spec language (``"cvar0.1"``) and :class:`RiskMeasure`, the object an agent's actor loss holds."""
+import dataclasses
+import functools
+import math
+import re
+from typing import Callable, NamedTuple, Optional
+
+import jax
+import jax.numpy as jnp
+
+from risk import distortions, measures
+
+
+class _Kind(NamedTuple):
+  param: Optional[str]                      # the parameter's name, None for "neutral"
+  check: Callable[[float], bool]            # is the value allowed?
+  allowed: str                              # the allowed range, in words
+  averse: Callable[[float], bool]           # is this setting risk-averse?
+  distortion: Optional[Callable] = None     # g(u, param) for the distorted expectations
+  summary: str = ""
+
+
+_KINDS = {
+    "neutral": _Kind(None, lambda _: True, "no number", lambda _: False, lambda u, _: u, "the mean"),
+    "cvar": _Kind("alpha", lambda a: 0.0 < a <= 1.0, "0 < alpha <= 1", lambda a: a < 1.0, distortions.cvar,
+                  "mean of the lowest alpha fraction"),
+    "var": _Kind("alpha", lambda a: 0.0 < a < 1.0, "0 < alpha < 1", lambda a: True, distortions.var,
+                 "the lower alpha-quantile"),
+    "wang": _Kind("eta", lambda e: True, "any real eta (< 0 risk-averse)", lambda e: e < 0, distortions.wang,
+                  "Wang distortion"),
+    "pow": _Kind("eta", lambda e: True, "any real eta (< 0 risk-averse)", lambda e: e < 0, distortions.pow_,
+                 "power distortion"),
+    "cpw": _Kind("eta", lambda e: 0.28 <= e <= 1.0, "0.28 <= eta <= 1 (0.71 usual)", lambda e: False,
+                 distortions.cpw, "cumulative probability weighting"),
+    "meanstd": _Kind("lambda", lambda l: l >= 0.0, "lambda >= 0", lambda l: l > 0, None, "mean - lambda * std"),
+    "meanvar": _Kind("lambda", lambda l: l >= 0.0, "lambda >= 0", lambda l: l > 0, None, "mean - lambda * variance"),
+    "semidev": _Kind("lambda", lambda l: l >= 0.0, "lambda >= 0", lambda l: l > 0, None,
+                     "mean - lambda * downside semi-deviation"),
+    "entropic": _Kind("beta", lambda b: b > 0.0, "beta > 0", lambda b: True, None, "-(1/beta) log E exp(-beta Z)"),
+}
+
+_NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
+_SPEC = re.compile(r"([a-z]+)(.*)", re.DOTALL)
+
+
+def allowed_specs() -> str:
+  """A one-line summary of every spec form and its range, used in error messages and ``--help``."""
+  parts = []
+  for name, kind in _KINDS.items():
+    parts.append(name if kind.param is None else f"{name}<{kind.param}> ({kind.allowed})")
+  return "; ".join(parts)
+
+
+@dataclasses.dataclass(frozen=True)
+class RiskMeasure:
+  """A risk measure, higher is better: frozen and hashable, so it can be a static argument of ``jax.jit``.
+
+  Build one with :func:`parse` (``parse("cvar0.1")``) or directly (``RiskMeasure("cvar", 0.1)``); ``str(measure)``
+  parses back to an equal measure. Each entry point reduces the last axis.
+  """
+  name: str
+  param: Optional[float] = None
+
+  def __post_init__(self):
+    value = _validate(self.name, self.param, None)
+    object.__setattr__(self, "param", value)
+
+  def __str__(self) -> str:
+    return self.name if self.param is None else f"{self.name}{self.param!r}"
+
+  @property
+  def is_risk_averse(self) -> bool:
+    """True for settings that weight bad outcomes more than the mean does (CVaR alpha < 1, eta < 0, lambda > 0, ...)."""
+    return _KINDS[self.name].averse(self.param)
+
+  @property
+  def is_neutral(self) -> bool:
+    """True when the measure is exactly the mean (neutral, cvar1, wang0, pow0, cpw1, lambda = 0)."""
+    p = self.param
+    return (self.name == "neutral" or (self.name == "cvar" and p == 1.0) or (self.name in ("wang", "pow") and p == 0.0)
+            or (self.name == "cpw" and p == 1.0) or (self.name in ("meanstd", "meanvar", "semidev") and p == 0.0))
+
+  @functools.cached_property
+  def _g(self):
+    g = _KINDS[self.name].distortion
+    return None if g is None else functools.partial(_apply, g, self.param)
+
+  # Each entry point is jitted with the measure as a static argument: eager calls compile once per shape, and
+  # inside a caller's jit the inner jit is inlined.
+  def from_samples(self, z):
+    """The measure of samples ``z[..., N]`` in any order -> ``[...]``."""
+    return _from_samples(self, measures.as_float(z))
+
+  def from_quantiles(self, q):
+    """The measure of quantile values ``q[..., N]`` at ``tau_hat_i = (2i - 1) / (2N)``, in level order -> ``[...]``."""
+    return _from_quantiles(self, measures.as_float(q))
+
+  def from_categorical(self, probs, atoms):
+    """The measure of a categorical distribution ``probs[..., K]`` on ascending ``atoms[K]`` -> ``[...]``."""
+    probs = measures.as_float(probs)
+    return _from_categorical(self, probs, jnp.asarray(atoms, probs.dtype))
+
+  def _moment(self, values, probs):
+    p = self.param
+    if self.name == "meanstd":
+      return measures.mean_std(values, p, probs)
+    if self.name == "meanvar":
+      return measures.mean_variance(values, p, probs)
+    if self.name == "semidev":
+      return measures.mean_semideviation(values, p, probs)
+    if self.name == "entropic":
+      return measures.entropic(values, p, probs)
+    raise AssertionError(self.name)
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def _from_samples(measure: RiskMeasure, z):
+  if measure._g is not None:
+    return measures.distorted_from_samples(z, measure._g)
+  return measure._moment(z, None)
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def _from_quantiles(measure: RiskMeasure, q):
+  if measure._g is not None:
+    return measures.distorted_from_quantiles(q, measure._g)
+  return measure._moment(q, None)
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def _from_categorical(measure: RiskMeasure, probs, atoms):
+  if measure._g is not None:
+    return measures.distorted_from_categorical(probs, atoms, measure._g)
+  return measure._moment(atoms, probs)
+
+
+def _validate(name: str, param: Optional[float], spec: Optional[str]) -> Optional[float]:
+  """Checks a (name, param) pair; errors quote ``spec`` (the user's text) when given. Returns param as a float."""
+  if spec is None:
+    spec = name if param is None else f"{name}{param!r}"
+  kind = _KINDS.get(name)
+  if kind is None:
+    raise ValueError(f"risk spec {spec!r}: unknown measure {name!r}; allowed: {allowed_specs()}")
+  if kind.param is None:
+    if param is not None:
+      raise ValueError(f"risk spec {spec!r}: {name!r} takes no number; allowed: {allowed_specs()}")
+    return None
+  if param is None:
+    raise ValueError(f"risk spec {spec!r}: missing number: {name} needs {kind.param} ({kind.allowed}), "
+                     f"e.g. {name}0.1")
+  value = float(param)
+  if not math.isfinite(value) or not kind.check(value):
+    raise ValueError(f"risk spec {spec!r}: {kind.param} = {value!r} is out of range; allowed: {kind.allowed}")
+  return value
+
+
+def _apply(g, param, u):
+  return g(u, param)
+
+
+def parse(spec: str) -> RiskMeasure:
+  """Parses ``neutral``, ``cvar<alpha>``, ``var<alpha>``, ``wang<eta>``, ``pow<eta>``, ``cpw<eta>``,
+  ``meanstd<lambda>``, ``meanvar<lambda>``, ``semidev<lambda>``, ``entropic<beta>``; numbers like ``0.1``, ``-0.75``,
+  ``1e-2``. Raises ``ValueError`` naming the spec, the problem and what is allowed."""
+  if isinstance(spec, RiskMeasure):
+    return spec
+  if not isinstance(spec, str):
+    raise ValueError(f"risk spec must be a string, got {spec!r}; allowed: {allowed_specs()}")
+  text = spec.strip()
+  match = _SPEC.fullmatch(text)
+  if not match:
+    raise ValueError(f"risk spec {spec!r}: expected a measure name then a number (e.g. cvar0.1); "
+                     f"allowed: {allowed_specs()}")
+  name, number = match.group(1), match.group(2)
+  kind = _KINDS.get(name)
+  if kind is not None and kind.param is not None and number and not _NUMBER.fullmatch(number):
+    raise ValueError(f"risk spec {spec!r}: malformed number {number!r} for {kind.param}; write it like 0.1, -0.75 "
+                     f"or 1e-2 ({kind.allowed})")
+  param = float(number) if number and _NUMBER.fullmatch(number) else (number or None)
+  return RiskMeasure(name, _validate(name, param, spec))
