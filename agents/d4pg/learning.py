@@ -1,0 +1,94 @@
+"""The D4PG learner: a pure, jitted ``update(state, batch) -> (state, metrics)`` and its thin shell."""
+from typing import Any, Callable, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import optax
+import rlax
+from absl import logging
+
+from agents.d4pg.config import D4PGConfig
+from agents.d4pg.losses import make_losses
+from agents.d4pg.networks import D4PGNetworks
+from risk import RiskMeasure
+from sdpg_control import learners, types
+
+
+class TrainingState(NamedTuple):
+  policy_params: Any
+  critic_params: Any
+  target_policy_params: Any
+  target_critic_params: Any
+  policy_opt_state: Any
+  critic_opt_state: Any
+  key: jnp.ndarray
+  steps: jnp.ndarray
+
+
+def make_initial_state(networks: D4PGNetworks, config: D4PGConfig, key) -> TrainingState:
+  key_policy, key_critic, key = jax.random.split(key, 3)
+  policy_params = networks.policy_init(key_policy)
+  critic_params = networks.critic_init(key_critic)
+  policy_opt, critic_opt = _optimisers(config)
+  return TrainingState(policy_params, critic_params, policy_params, critic_params, policy_opt.init(policy_params),
+                       critic_opt.init(critic_params), key, jnp.zeros((), jnp.int32))
+
+
+def _optimisers(config: D4PGConfig):
+  return optax.adam(config.policy_learning_rate), optax.adam(config.critic_learning_rate)
+
+
+def make_update(networks: D4PGNetworks, config: D4PGConfig, risk_measure: RiskMeasure) -> Callable:
+  """``update(state, batch)``: one critic and one actor step, both from the pre-update parameters (as Acme)."""
+  losses = make_losses(networks, config, risk_measure)
+  policy_opt, critic_opt = _optimisers(config)
+
+  def update(state: TrainingState, batch: types.Transition):
+    (critic_loss, critic_aux), critic_grads = jax.value_and_grad(losses.critic, has_aux=True)(
+        state.critic_params, state.target_critic_params, state.target_policy_params, batch)
+    (actor_loss, actor_aux), policy_grads = jax.value_and_grad(losses.actor, has_aux=True)(
+        state.policy_params, state.critic_params, batch.observation)
+    critic_updates, critic_opt_state = critic_opt.update(critic_grads, state.critic_opt_state)
+    policy_updates, policy_opt_state = policy_opt.update(policy_grads, state.policy_opt_state)
+    critic_params = optax.apply_updates(state.critic_params, critic_updates)
+    policy_params = optax.apply_updates(state.policy_params, policy_updates)
+    steps = state.steps + 1
+    if config.target_update_tau is not None:
+      target_policy, target_critic = optax.incremental_update(
+          (policy_params, critic_params), (state.target_policy_params, state.target_critic_params),
+          config.target_update_tau)
+    else:
+      target_policy, target_critic = rlax.periodic_update(
+          (policy_params, critic_params), (state.target_policy_params, state.target_critic_params), steps,
+          config.target_update_period)
+    new_state = TrainingState(policy_params, critic_params, target_policy, target_critic, policy_opt_state,
+                              critic_opt_state, state.key, steps)
+    metrics = {"critic_loss": critic_loss, "actor_loss": actor_loss, **critic_aux, **actor_aux,
+               "critic_grad_norm": optax.global_norm(critic_grads), "policy_grad_norm": optax.global_norm(policy_grads)}
+    return new_state, metrics
+
+  return update
+
+
+class D4PGLearner(learners.JaxLearner):
+  """The shared learner shell, plus a warning when the target keeps falling off the support."""
+
+  def __init__(self, networks: D4PGNetworks, config: D4PGConfig, risk_measure: RiskMeasure, key, sample):
+    super().__init__(make_update(networks, config, risk_measure), make_initial_state(networks, config, key), sample,
+                     {"policy": lambda s: s.policy_params, "critic": lambda s: s.critic_params})
+    self._threshold = config.clipped_support_warning
+    self._support = (config.vmin, config.vmax)
+    self._clipped_ema = None
+    self._warned = False
+
+  def step(self):
+    metrics = super().step()
+    if not self._warned:
+      clipped = float(metrics["clipped_low"]) + float(metrics["clipped_high"])
+      self._clipped_ema = clipped if self._clipped_ema is None else 0.99 * self._clipped_ema + 0.01 * clipped
+      if int(self.state.steps) >= 500 and self._clipped_ema > self._threshold:
+        logging.warning("D4PG: %.1f%% of the target mass falls outside the support [%g, %g] (moving average); "
+                        "widen vmin/vmax (agents.d4pg.builder.suggest_support)", 100 * self._clipped_ema,
+                        *self._support)
+        self._warned = True
+    return metrics

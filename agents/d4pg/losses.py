@@ -1,0 +1,69 @@
+"""D4PG losses: pure functions of arrays, one example at a time (batched with ``jax.vmap`` by ``make_losses``)."""
+from typing import Callable, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import rlax
+
+from agents.d4pg.config import D4PGConfig
+from agents.d4pg.networks import D4PGNetworks
+from risk import RiskMeasure
+from sdpg_control import types
+
+
+def categorical_critic_loss(logits_tm1, r_t, d_t, logits_t, atoms):
+  """Cross-entropy between ``softmax(logits_tm1)`` and the target ``r_t + d_t * z_t`` projected onto ``atoms``.
+
+  logits_tm1, logits_t: [K]; r_t, d_t: []; atoms: [K]. ``d_t`` is the full bootstrap factor (gamma**n included).
+  The projection is rlax's L2 (Cramer) projection, the one of C51 and D4PG.
+  """
+  return rlax.categorical_td_learning(atoms, logits_tm1, r_t, d_t, atoms, logits_t)
+
+
+def clipped_target_mass(r_t, d_t, logits_t, atoms):
+  """Fraction of the target's probability mass that falls below / above the support before projection: ([], [])."""
+  z = r_t + d_t * atoms
+  p = jax.nn.softmax(logits_t)
+  return jnp.sum(p * (z < atoms[0])), jnp.sum(p * (z > atoms[-1]))
+
+
+def dpg_loss(a_t, dqda_t, dqda_clipping):
+  """Deterministic policy gradient loss of one example, summed over action dimensions: a_t, dqda_t [A] -> [].
+
+  Its gradient with respect to ``a_t`` is ``-dqda_t`` (clipped to L2 norm ``dqda_clipping`` when not None).
+  """
+  return jnp.sum(rlax.dpg_loss(a_t, dqda_t, dqda_clipping))
+
+
+class D4PGLosses(NamedTuple):
+  critic: Callable   # (critic_params, target_critic_params, target_policy_params, batch) -> (loss, aux)
+  actor: Callable    # (policy_params, critic_params, o_tm1 [B, O]) -> (loss, aux)
+
+
+def make_losses(networks: D4PGNetworks, config: D4PGConfig, risk_measure: RiskMeasure) -> D4PGLosses:
+  """Batched losses that close over the networks, the support and the actor's risk measure."""
+  atoms = networks.atoms
+
+  def critic(critic_params, target_critic_params, target_policy_params, batch: types.Transition):
+    a_t = networks.policy_apply(target_policy_params, batch.next_observation)
+    logits_t = networks.critic_apply(target_critic_params, batch.next_observation, a_t)
+    logits_tm1 = networks.critic_apply(critic_params, batch.observation, batch.action)
+    losses = jax.vmap(categorical_critic_loss, in_axes=(0, 0, 0, 0, None))(
+        logits_tm1, batch.reward, batch.discount, jax.lax.stop_gradient(logits_t), atoms)
+    low, high = jax.vmap(clipped_target_mass, in_axes=(0, 0, 0, None))(batch.reward, batch.discount, logits_t, atoms)
+    return jnp.mean(losses), {"clipped_low": jnp.mean(low), "clipped_high": jnp.mean(high)}
+
+  def q_risk(critic_params, o, a):
+    """The risk-measured value of one (o [O], a [A])."""
+    probs = jax.nn.softmax(networks.critic_apply(critic_params, o, a))
+    return risk_measure.from_categorical(probs, atoms)
+
+  def actor(policy_params, critic_params, o_tm1):
+    a = networks.policy_apply(policy_params, o_tm1)
+    q, dqda = jax.vmap(jax.value_and_grad(q_risk, argnums=2), in_axes=(None, 0, 0))(critic_params, o_tm1, a)
+    losses = jax.vmap(dpg_loss, in_axes=(0, 0, None))(a, dqda, config.dqda_clipping)
+    probs = jax.nn.softmax(networks.critic_apply(critic_params, o_tm1, jax.lax.stop_gradient(a)))
+    q_mean = jnp.sum(probs * atoms, axis=-1)
+    return jnp.mean(losses), {"q_risk": jnp.mean(q), "q_mean": jnp.mean(q_mean)}
+
+  return D4PGLosses(critic=critic, actor=actor)

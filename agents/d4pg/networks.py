@@ -1,0 +1,47 @@
+"""D4PG networks: a tanh policy and a categorical critic on (o, a). The only haiku in this agent."""
+from typing import Callable, NamedTuple
+
+import haiku as hk
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from agents.d4pg.config import D4PGConfig
+from sdpg_control import networks as shared
+from sdpg_control.specs import EnvironmentSpec
+
+
+class D4PGNetworks(NamedTuple):
+  """Pure init/apply pairs. policy_apply(params, o[..., O]) -> a[..., A] in [-1, 1];
+  critic_apply(params, o[..., O], a[..., A]) -> logits[..., K]; atoms [K] ascending."""
+  policy_init: Callable
+  policy_apply: Callable
+  critic_init: Callable
+  critic_apply: Callable
+  atoms: jnp.ndarray
+
+
+def make_networks(spec: EnvironmentSpec, config: D4PGConfig) -> D4PGNetworks:
+  act_dim = spec.act_dim
+
+  def policy_fn(o):
+    h = shared.make_torso(config.network, config.policy_hidden_sizes, name="policy_torso")(o)
+    # Near-zero final layer (as Acme): the initial policy acts close to 0 and its tanh is not saturated.
+    return jnp.tanh(hk.Linear(act_dim, w_init=hk.initializers.VarianceScaling(1e-4), name="policy_head")(h))
+
+  def critic_fn(o, a):
+    h = shared.make_torso(config.network, config.critic_hidden_sizes, name="critic_torso")(
+        jnp.concatenate([o, a], axis=-1))
+    return hk.Linear(config.num_atoms, name="critic_head")(h)
+
+  policy = hk.without_apply_rng(hk.transform(policy_fn))
+  critic = hk.without_apply_rng(hk.transform(critic_fn))
+  dummy_o = np.zeros((1, spec.obs_dim), np.float32)
+  dummy_a = np.zeros((1, act_dim), np.float32)
+  return D4PGNetworks(
+      policy_init=lambda key: policy.init(key, dummy_o),
+      policy_apply=policy.apply,
+      critic_init=lambda key: critic.init(key, dummy_o, dummy_a),
+      critic_apply=critic.apply,
+      atoms=jnp.linspace(config.vmin, config.vmax, config.num_atoms),
+  )

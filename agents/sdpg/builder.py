@@ -1,0 +1,47 @@
+"""Wires the SDPG config, networks, learner and policies together for the experiment driver."""
+import jax
+import numpy as np
+
+from agents.sdpg import acting
+from agents.sdpg.config import SDPGConfig
+from agents.sdpg.learning import make_learner
+from agents.sdpg.networks import make_networks, sample_noise
+from sdpg_control.experiments.builder import AgentBuilder, ReturnDistribution
+
+
+def generate_return_samples(networks, critic_params, observations, actions, key, num_samples: int):
+  """Any number of return samples of the trained critic (the paper's Figure 3: trained with 51, sampled with 200).
+
+  observations [B, O], actions [B, A] -> z [B, num_samples], sorted ascending.
+  """
+  q = sample_noise(key, observations.shape[0], num_samples, networks.noise_dim)
+  return jax.numpy.sort(networks.critic_apply(critic_params, observations, actions, q), axis=-1)
+
+
+class SDPGBuilder(AgentBuilder):
+  name = "sdpg"
+
+  def __init__(self, config: SDPGConfig = SDPGConfig()):
+    self.config = config
+    self._networks = {}
+
+  def networks(self, spec):
+    key = (spec.obs_dim, spec.act_dim)
+    if key not in self._networks:
+      self._networks[key] = make_networks(spec, self.config)
+    return self._networks[key]
+
+  def make_learner(self, spec, risk_measure, seed, sample):
+    return make_learner(self.networks(spec), self.config, risk_measure, jax.random.PRNGKey(seed), sample)
+
+  def make_policy(self, spec, evaluation):
+    networks = self.networks(spec)
+    if evaluation:
+      return acting.make_evaluation_policy(networks)
+    return acting.make_behaviour_policy(networks, self.config)
+
+  def return_distribution(self, spec, critic_params, observations, actions, seed, num_samples=None):
+    n = self.config.num_samples if num_samples is None else int(num_samples)
+    z = generate_return_samples(self.networks(spec), critic_params, observations, actions,
+                                jax.random.PRNGKey(seed), n)
+    return ReturnDistribution(samples=np.asarray(z))
