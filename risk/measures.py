@@ -21,10 +21,30 @@ def as_float(x):
   return x if jnp.issubdtype(x.dtype, jnp.floating) else x.astype(jnp.float32)
 
 
+# Up to this many samples, ranks are counted (O(N^2), fused, ~4x faster than a sort on XLA CPU at N = 51);
+# beyond it the samples are sorted (O(N log N)).
+RANK_BY_COUNTING_MAX = 128
+
+
+def sample_ranks(z):
+  """0-based rank of each sample along the last axis, ties broken by position: ``sort(z)[..., rank] == z``."""
+  n = z.shape[-1]
+  below = z[..., None, :] < z[..., :, None]
+  index = jnp.arange(n)
+  tie_before = (z[..., None, :] == z[..., :, None]) & (index[None, :] < index[:, None])
+  return jnp.sum(below | tie_before, axis=-1)
+
+
 def distorted_from_samples(z, g):
-  """``sum_i (g(i/N) - g((i-1)/N)) z_(i)`` over sorted samples: [..., N] -> [...]."""
+  """``sum_i (g(i/N) - g((i-1)/N)) z_(i)`` over sorted samples: [..., N] -> [...].
+
+  The gradient with respect to each sample is the weight of its rank (the derivative through the sort permutation).
+  """
   z = as_float(z)
-  w = distortions.level_weights(z.shape[-1], g, dtype=z.dtype)
+  n = z.shape[-1]
+  w = distortions.level_weights(n, g, dtype=z.dtype)
+  if n <= RANK_BY_COUNTING_MAX:
+    return jnp.sum(w[jax.lax.stop_gradient(sample_ranks(z))] * z, axis=-1)
   return jnp.sum(jnp.sort(z, axis=-1) * w, axis=-1)
 
 

@@ -4,17 +4,17 @@ import numpy as np
 
 from agents.sdpg import acting
 from agents.sdpg.config import SDPGConfig
-from agents.sdpg.learning import make_learner
+from agents.sdpg.learning import SDPGLearner
 from agents.sdpg.networks import make_networks, sample_noise
 from sdpg_control.experiments.builder import AgentBuilder, ReturnDistribution
 
 
-def generate_return_samples(networks, critic_params, observations, actions, key, num_samples: int):
+def generate_return_samples(networks, critic_params, observations, actions, seed: int, num_samples: int):
   """Any number of return samples of the trained critic (the paper's Figure 3: trained with 51, sampled with 200).
 
   observations [B, O], actions [B, A] -> z [B, num_samples], sorted ascending.
   """
-  q = sample_noise(key, observations.shape[0], num_samples, networks.noise_dim)
+  q = sample_noise(jax.random.PRNGKey(seed), (observations.shape[0], num_samples, networks.noise_dim))
   return jax.numpy.sort(networks.critic_apply(critic_params, observations, actions, q), axis=-1)
 
 
@@ -32,7 +32,7 @@ class SDPGBuilder(AgentBuilder):
     return self._networks[key]
 
   def make_learner(self, spec, risk_measure, seed, sample):
-    return make_learner(self.networks(spec), self.config, risk_measure, jax.random.PRNGKey(seed), sample)
+    return SDPGLearner(self.networks(spec), self.config, risk_measure, int(seed), sample)
 
   def make_policy(self, spec, evaluation):
     networks = self.networks(spec)
@@ -43,5 +43,5 @@ class SDPGBuilder(AgentBuilder):
   def return_distribution(self, spec, critic_params, observations, actions, seed, num_samples=None):
     n = self.config.num_samples if num_samples is None else int(num_samples)
     z = generate_return_samples(self.networks(spec), critic_params, observations, actions,
-                                jax.random.PRNGKey(seed), n)
+                                int(seed), n)
     return ReturnDistribution(samples=np.asarray(z))

@@ -3,24 +3,57 @@ from typing import Any, Callable, NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 import optax
 
 from agents.sdpg.config import SDPGConfig
-from agents.sdpg.losses import make_losses
+from agents.sdpg.losses import make_losses, noise_is_sorted
 from agents.sdpg.networks import SDPGNetworks
 from risk import RiskMeasure
 from sdpg_control import learners, types
 
 
 class TrainingState(NamedTuple):
+  """Parameters, target parameters, optimiser states and the update count.
+
+  The generator noise is drawn on the host by :class:`NoiseSampler` (whose numpy generator is saved beside this
+  state), not from a jax key in the state: on XLA CPU, drawing it inside the update cost 5.5 ms of a 22 ms step,
+  drawing it with numpy 0.55 ms (measured; agents/sdpg/README.md).
+  """
   policy_params: Any
   critic_params: Any
   target_policy_params: Any
   target_critic_params: Any
   policy_opt_state: Any
   critic_opt_state: Any
-  key: jnp.ndarray
   steps: jnp.ndarray
+
+
+class SDPGBatch(NamedTuple):
+  """One update's inputs: transitions [B] and the generator noise [3, B, n, d] (online, target, actor)."""
+  transitions: types.Transition
+  noise: Any
+
+
+class NoiseSampler:
+  """Seeded standard-normal noise q ~ N(0, I) of shape [3, B, n, d]: independent draws for the online critic
+  samples, the target samples and the actor. Sorted along n when ``sort`` (the fast critic path); the set of samples
+  has the same distribution either way, and neither the loss nor the risk measures depend on their order."""
+
+  def __init__(self, seed: int, batch_size: int, num_samples: int, noise_dim: int, sort: bool):
+    self._rng = np.random.default_rng(seed)
+    self._shape = (3, batch_size, num_samples, noise_dim)
+    self._sort = sort
+
+  def __call__(self) -> np.ndarray:
+    q = self._rng.standard_normal(self._shape, dtype=np.float32)
+    return np.sort(q, axis=-2) if self._sort else q
+
+  def save(self):
+    return self._rng.bit_generator.state
+
+  def restore(self, state):
+    self._rng.bit_generator.state = state
 
 
 def _optimisers(config: SDPGConfig):
@@ -28,12 +61,12 @@ def _optimisers(config: SDPGConfig):
 
 
 def make_initial_state(networks: SDPGNetworks, config: SDPGConfig, key) -> TrainingState:
-  key_policy, key_critic, key = jax.random.split(key, 3)
+  key_policy, key_critic = jax.random.split(key)
   policy_params = networks.policy_init(key_policy)
   critic_params = networks.critic_init(key_critic)
   policy_opt, critic_opt = _optimisers(config)
   return TrainingState(policy_params, critic_params, policy_params, critic_params, policy_opt.init(policy_params),
-                       critic_opt.init(critic_params), key, jnp.zeros((), jnp.int32))
+                       critic_opt.init(critic_params), jnp.zeros((), jnp.int32))
 
 
 def make_update(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMeasure) -> Callable:
@@ -41,12 +74,13 @@ def make_update(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMe
   losses = make_losses(networks, config, risk_measure)
   policy_opt, critic_opt = _optimisers(config)
 
-  def update(state: TrainingState, batch: types.Transition):
-    key, key_critic, key_actor = jax.random.split(state.key, 3)
+  def update(state: TrainingState, batch: SDPGBatch):
+    transitions = batch.transitions
+    q_tm1, q_t, q_actor = batch.noise[0], batch.noise[1], batch.noise[2]
     (critic_loss, critic_aux), critic_grads = jax.value_and_grad(losses.critic, has_aux=True)(
-        state.critic_params, state.target_critic_params, state.target_policy_params, batch, key_critic)
+        state.critic_params, state.target_critic_params, state.target_policy_params, transitions, q_tm1, q_t)
     (actor_loss, actor_aux), policy_grads = jax.value_and_grad(losses.actor, has_aux=True)(
-        state.policy_params, state.critic_params, batch.observation, key_actor)
+        state.policy_params, state.critic_params, transitions.observation, q_actor)
     critic_updates, critic_opt_state = critic_opt.update(critic_grads, state.critic_opt_state)
     policy_updates, policy_opt_state = policy_opt.update(policy_grads, state.policy_opt_state)
     critic_params = optax.apply_updates(state.critic_params, critic_updates)
@@ -55,7 +89,7 @@ def make_update(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMe
         (policy_params, critic_params), (state.target_policy_params, state.target_critic_params),
         config.target_update_tau)
     new_state = TrainingState(policy_params, critic_params, target_policy, target_critic, policy_opt_state,
-                              critic_opt_state, key, state.steps + 1)
+                              critic_opt_state, state.steps + 1)
     metrics = {"critic_loss": critic_loss, "actor_loss": actor_loss, **critic_aux, **actor_aux,
                "critic_grad_norm": optax.global_norm(critic_grads), "policy_grad_norm": optax.global_norm(policy_grads)}
     return new_state, metrics
@@ -63,7 +97,20 @@ def make_update(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMe
   return update
 
 
-def make_learner(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMeasure, key, sample):
-  return learners.JaxLearner(make_update(networks, config, risk_measure),
-                             make_initial_state(networks, config, key), sample,
-                             {"policy": lambda s: s.policy_params, "critic": lambda s: s.critic_params})
+class SDPGLearner(learners.JaxLearner):
+  """The shared learner shell; each step draws a replay batch and its generator noise."""
+
+  def __init__(self, networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMeasure, seed: int, sample):
+    self._noise = NoiseSampler(seed + 1, config.batch_size, config.num_samples, networks.noise_dim,
+                               sort=noise_is_sorted(config))
+    super().__init__(make_update(networks, config, risk_measure),
+                     make_initial_state(networks, config, jax.random.PRNGKey(seed)),
+                     lambda: SDPGBatch(sample(), self._noise()),
+                     {"policy": lambda s: s.policy_params, "critic": lambda s: s.critic_params})
+
+  def save(self):
+    return {"training_state": super().save(), "noise_rng": self._noise.save()}
+
+  def restore(self, state):
+    super().restore(state["training_state"])
+    self._noise.restore(state["noise_rng"])

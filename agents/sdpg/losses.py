@@ -1,4 +1,5 @@
 """SDPG losses: pure functions of arrays, one example at a time, batched with ``jax.vmap`` by ``make_losses``."""
+import functools
 from typing import Callable, NamedTuple
 
 import jax
@@ -6,8 +7,8 @@ import jax.numpy as jnp
 import rlax
 
 from agents.sdpg.config import SDPGConfig
-from agents.sdpg.networks import SDPGNetworks, sample_noise
-from risk import RiskMeasure
+from agents.sdpg.networks import SDPGNetworks
+from risk import RiskMeasure, measures
 from sdpg_control import types
 
 
@@ -31,32 +32,72 @@ def sample_quantile_huber_loss(z_tm1, z_target, huber_threshold: float = 1.0):
                                        huber_param=huber_threshold) / n
 
 
+def _quantile_huber_value_and_grad(z_tm1, z_target, huber_threshold):
+  n = z_tm1.shape[-1]
+  tau = (2.0 * jax.lax.stop_gradient(measures.sample_ranks(z_tm1)) + 1.0) / (2.0 * n)  # tau_hat of each sample's rank
+  u = z_target[:, None, :] - z_tm1[:, :, None]                              # [B, n, m]
+  weight = jnp.where(u < 0.0, 1.0 - tau[..., None], tau[..., None])         # |tau - 1{u < 0}|
+  abs_u = jnp.abs(u)
+  huber = jnp.where(abs_u <= huber_threshold, 0.5 * u * u, huber_threshold * (abs_u - 0.5 * huber_threshold))
+  loss = jnp.mean(jnp.mean(weight * huber, axis=-1), axis=-1)               # [B]
+  grad = -jnp.mean(weight * jnp.clip(u, -huber_threshold, huber_threshold), axis=-1) / n  # d loss_b / d z_tm1
+  return loss, grad
+
+
+@functools.partial(jax.custom_vjp, nondiff_argnums=(2,))
+def quantile_huber_loss(z_tm1, z_target, huber_threshold: float = 1.0):
+  """Batched :func:`sample_quantile_huber_loss`: z_tm1 [B, n], z_target [B, m] -> [B], without a sort.
+
+  Each generated sample gets the ``tau_hat`` of its rank (``risk.measures.sample_ranks``, a fused O(n^2) count that
+  is 4x faster than a sort on XLA CPU at n = 51), which is what sorting does; the loss
+  and its gradient are computed in one fused pass over the [B, n, m] pairs (the gradient of the Huber term is
+  ``clip(u, -zeta, zeta)``). Targets get no gradient. Equal to the rlax-based reference (tested).
+  """
+  return _quantile_huber_value_and_grad(z_tm1, z_target, huber_threshold)[0]
+
+
+def _qh_fwd(z_tm1, z_target, huber_threshold):
+  loss, grad = _quantile_huber_value_and_grad(z_tm1, z_target, huber_threshold)
+  return loss, grad
+
+
+def _qh_bwd(huber_threshold, grad, g):
+  del huber_threshold
+  return g[:, None] * grad, None
+
+
+quantile_huber_loss.defvjp(_qh_fwd, _qh_bwd)
+
+
+def noise_is_sorted(config: SDPGConfig) -> bool:
+  """Whether the learner draws sorted noise, so the default critic can take its fast exact path (scalar noise)."""
+  return config.noise_dim == 1
+
+
 class SDPGLosses(NamedTuple):
-  critic: Callable   # (critic_params, target_critic_params, target_policy_params, batch, key) -> (loss, aux)
-  actor: Callable    # (policy_params, critic_params, o_tm1 [B, O], key) -> (loss, aux)
+  critic: Callable   # (critic_params, target_critic_params, target_policy_params, batch, q_tm1, q_t) -> (loss, aux)
+  actor: Callable    # (policy_params, critic_params, o_tm1 [B, O], q [B, n, d]) -> (loss, aux)
 
 
 def make_losses(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMeasure) -> SDPGLosses:
   """Batched losses closing over the networks, the sample count and the actor's risk measure."""
-  n, d = config.num_samples, networks.noise_dim
 
-  def critic(critic_params, target_critic_params, target_policy_params, batch: types.Transition, key):
-    key_tm1, key_t = jax.random.split(key)
-    batch_size = batch.reward.shape[0]
+  sorted_noise = noise_is_sorted(config)
+
+  def critic(critic_params, target_critic_params, target_policy_params, batch: types.Transition, q_tm1, q_t):
+    """q_tm1, q_t [B, n, d]: independent generator noise for the online samples and the target samples."""
     a_t = networks.policy_apply(target_policy_params, batch.next_observation)
-    z_t = networks.critic_apply(target_critic_params, batch.next_observation, a_t,
-                                sample_noise(key_t, batch_size, n, d))                      # [B, n]
+    z_t = networks.critic_apply(target_critic_params, batch.next_observation, a_t, q_t, sorted_noise)  # [B, n]
     target = batch.reward[:, None] + batch.discount[:, None] * z_t                          # Bellman samples
-    z_tm1 = networks.critic_apply(critic_params, batch.observation, batch.action,
-                                  sample_noise(key_tm1, batch_size, n, d))                  # [B, n]
-    losses = jax.vmap(sample_quantile_huber_loss, in_axes=(0, 0, None))(z_tm1, target, config.huber_threshold)
+    z_tm1 = networks.critic_apply(critic_params, batch.observation, batch.action, q_tm1, sorted_noise)
+    losses = quantile_huber_loss(z_tm1, jax.lax.stop_gradient(target), config.huber_threshold)
     return jnp.mean(losses), {"z_mean": jnp.mean(z_tm1), "z_std": jnp.mean(jnp.std(z_tm1, axis=-1)),
                               "target_mean": jnp.mean(target)}
 
-  def actor(policy_params, critic_params, o_tm1, key):
+  def actor(policy_params, critic_params, o_tm1, q):
     """-rho(G(q | o, pi(o))): its gradient is the DPG  grad_theta pi(o) . grad_a rho(z(a)) at a = pi(o)."""
     a = networks.policy_apply(policy_params, o_tm1)
-    z = networks.critic_apply(critic_params, o_tm1, a, sample_noise(key, o_tm1.shape[0], n, d))
+    z = networks.critic_apply(critic_params, o_tm1, a, q, sorted_noise)
     q_risk = risk_measure.from_samples(z)
     return -jnp.mean(q_risk), {"q_risk": jnp.mean(q_risk), "q_mean": jnp.mean(z)}
 

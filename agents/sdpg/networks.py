@@ -21,7 +21,9 @@ from sdpg_control.specs import EnvironmentSpec
 
 
 class SDPGNetworks(NamedTuple):
-  """policy_apply(params, o[..., O]) -> a[..., A]; critic_apply(params, o[B, O], a[B, A], q[B, n, d]) -> z[B, n]."""
+  """policy_apply(params, o[..., O]) -> a[..., A];
+  critic_apply(params, o[B, O], a[B, A], q[B, n, d], noise_sorted=False) -> z[B, n]. Pass ``noise_sorted=True`` only
+  with noise sorted along n (as ``learning.NoiseSampler`` draws it): the default critic then takes its fast exact path."""
   policy_init: Callable
   policy_apply: Callable
   critic_init: Callable
@@ -70,6 +72,75 @@ def _head_bwd(residuals, g):
 generator_head.defvjp(_head_fwd, _head_bwd)
 
 
+def _sorted_head_parts(base, q, w_q, w_out):
+  """Breakpoints of each unit and the running sums that evaluate the piecewise-linear z(q) at sorted q."""
+  # Unit h switches at q = c_h = -base_h / w_q_h: on above it when w_q_h > 0, below it when w_q_h < 0, and it is
+  # constant (on iff base_h > 0) when w_q_h = 0. k[b, h] = #{j : q_j <= c_h}, found by binary search in sorted q.
+  safe = jnp.where(w_q == 0, 1.0, w_q)
+  k = jax.vmap(lambda qq, cc: jnp.searchsorted(qq, cc, side="right", method="scan_unrolled"))(q, -base / safe)
+  positive, negative = w_q > 0, w_q < 0
+  always = negative | ((w_q == 0) & (base > 0))   # on at j = 0 (before any switch)
+  return k, positive, negative, always
+
+
+def _sorted_head_forward(base, q, w_q, w_out, b_out):
+  batch, n = q.shape
+  k, positive, negative, always = _sorted_head_parts(base, q, w_q, w_out)
+  wb = w_out * base                                    # each unit's contribution to the intercept [B, H]
+  wq = jnp.broadcast_to(w_out * w_q, base.shape)       # ... and to the slope in q
+  sign = jnp.where(positive, 1.0, jnp.where(negative, -1.0, 0.0))  # switches on (+) or off (-) at k
+  rows = jnp.arange(batch)[:, None]
+  switch_a = jnp.zeros((batch, n + 1), base.dtype).at[rows, k].add(sign * wb)
+  switch_b = jnp.zeros((batch, n + 1), base.dtype).at[rows, k].add(sign * wq)
+  intercept = jnp.sum(jnp.where(always, wb, 0.0), -1, keepdims=True) + jnp.cumsum(switch_a, -1)[:, :n]
+  slope = jnp.sum(jnp.where(always, wq, 0.0), -1, keepdims=True) + jnp.cumsum(switch_b, -1)[:, :n]
+  return intercept + slope * q + b_out, k
+
+
+@jax.custom_vjp
+def generator_head_sorted(base, q, w_q, w_out, b_out):
+  """:func:`generator_head` for scalar noise sorted ascending along n, in O(B (H log n + n)) instead of O(B n H).
+
+  base [B, H], q [B, n] (sorted ascending in each row), w_q [H], w_out [H], b_out [] -> z [B, n].
+
+  For each transition ``z(q) = sum_h w_out_h relu(base_h + w_q_h q)`` is piecewise linear in the scalar q, with unit
+  h switching at ``c_h = -base_h / w_q_h``. A binary search places every switch among the sorted q_j; a scatter of
+  each unit's intercept and slope at its switch and a cumulative sum over j give ``z_j = A_j + B_j q_j`` exactly,
+  without the [B, n, H] pre-activations. The backward pass uses prefix sums of the cotangent (and of cotangent * q)
+  gathered at the switches. Equal to :func:`generator_head` up to float rounding (tested). Unsorted q gives wrong
+  values: use it only with sorted noise (``learning.NoiseSampler`` draws it sorted).
+  """
+  return _sorted_head_forward(base, q, w_q, w_out, b_out)[0]
+
+
+def _sorted_head_fwd(base, q, w_q, w_out, b_out):
+  z, k = _sorted_head_forward(base, q, w_q, w_out, b_out)
+  return z, (base, q, w_q, w_out, k)
+
+
+def _sorted_head_bwd(residuals, g):
+  base, q, w_q, w_out, k = residuals
+  zero = jnp.zeros_like(g[:, :1])
+  positive, negative = w_q > 0, w_q < 0
+  constant_on = (w_q == 0) & (base > 0)
+
+  def active_sum(values):
+    """sum_j values[b, j] over the samples where unit h is on: [B, n] -> [B, H]."""
+    prefix = jnp.concatenate([zero, jnp.cumsum(values, -1)], -1)     # exclusive prefix sums [B, n + 1]
+    total = prefix[:, -1:]
+    before = jnp.take_along_axis(prefix, k, axis=1)                  # sum over j < k
+    return jnp.where(positive, total - before, jnp.where(negative, before, jnp.where(constant_on, total, 0.0)))
+
+  s, sq = active_sum(g), active_sum(g * q)
+  d_base = w_out * s
+  d_w_q = w_out * jnp.sum(sq, axis=0)
+  d_w_out = jnp.sum(base * s + w_q * sq, axis=0)
+  return d_base, jnp.zeros_like(q), d_w_q, d_w_out, jnp.sum(g)
+
+
+generator_head_sorted.defvjp(_sorted_head_fwd, _sorted_head_bwd)
+
+
 def generator_head_reference(base, q, w_q, w_out, b_out):
   """The same function as :func:`generator_head` with autodiff's backward pass (for tests and benchmarks)."""
   return _head_forward(base, q, w_q, w_out, b_out)
@@ -101,8 +172,8 @@ def make_networks(spec: EnvironmentSpec, config: SDPGConfig) -> SDPGNetworks:
       h = shared.make_torso(config.network, config.policy_hidden_sizes, name="policy_torso")(o)
     return jnp.tanh(hk.Linear(act_dim, w_init=hk.initializers.VarianceScaling(1e-4), name="policy_head")(h))
 
-  def critic_fn(o, a, q):
-    """o [B, O], a [B, A], q [B, n, d] -> z [B, n]."""
+  def critic_fn(o, a, q, noise_sorted: bool = False):
+    """o [B, O], a [B, A], q [B, n, d] -> z [B, n]; ``noise_sorted`` promises q sorted ascending along n."""
     concat = config.noise_mode == "concat"
     if config.noise_layer == 2:
       h1 = jax.nn.relu(norm(hk.Linear(h1_size, name="critic_1")(o), "critic_ln_1"))
@@ -113,6 +184,8 @@ def make_networks(spec: EnvironmentSpec, config: SDPGConfig) -> SDPGNetworks:
       base = h1 @ w_h + a @ w_a + b2 + (0.0 if concat else b_q)     # [B, H2], once per transition
       if not layernorm:
         w3, b3 = _linear_params(h2_size, 1, "critic_3")
+        if noise_sorted and d == 1:
+          return generator_head_sorted(base, q[..., 0], w_q[0], w3[:, 0], b3[0])
         return generator_head(base, q, w_q, w3[:, 0], b3[0])
       h2 = jax.nn.relu(norm(base[:, None, :] + jnp.einsum("bnd,dh->bnh", q, w_q), "critic_ln_2"))
     else:
@@ -140,6 +213,10 @@ def make_networks(spec: EnvironmentSpec, config: SDPGConfig) -> SDPGNetworks:
   )
 
 
-def sample_noise(key, batch_size: int, num_samples: int, noise_dim: int):
-  """Standard-normal generator noise q [B, n, d] (the paper's P_q = N(0, I))."""
-  return jax.random.normal(key, (batch_size, num_samples, noise_dim))
+def sample_noise(key, shape):
+  """Standard-normal generator noise q ~ N(0, I) of ``shape`` [B, n, d] from a jax PRNG key (unsorted).
+
+  The learner draws its noise on the host instead (``learning.NoiseSampler``, sorted for the fast critic path); this
+  one serves evaluation and users' own code.
+  """
+  return jax.random.normal(key, shape)
