@@ -4,7 +4,6 @@ from typing import Any, Callable, NamedTuple
 import jax
 import jax.numpy as jnp
 import optax
-import rlax
 from absl import logging
 
 from agents.d4pg.config import D4PGConfig
@@ -58,13 +57,13 @@ def make_update(networks: D4PGNetworks, config: D4PGConfig, risk_measure: RiskMe
           (policy_params, critic_params), (state.target_policy_params, state.target_critic_params),
           config.target_update_tau)
     else:
-      target_policy, target_critic = rlax.periodic_update(
+      target_policy, target_critic = optax.periodic_update(
           (policy_params, critic_params), (state.target_policy_params, state.target_critic_params), steps,
           config.target_update_period)
     new_state = TrainingState(policy_params, critic_params, target_policy, target_critic, policy_opt_state,
                               critic_opt_state, state.key, steps)
     metrics = {"critic_loss": critic_loss, "actor_loss": actor_loss, **critic_aux, **actor_aux,
-               "critic_grad_norm": optax.global_norm(critic_grads), "policy_grad_norm": optax.global_norm(policy_grads)}
+               "critic_grad_norm": optax.tree.norm(critic_grads), "policy_grad_norm": optax.tree.norm(policy_grads)}
     return new_state, metrics
 
   return update

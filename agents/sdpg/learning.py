@@ -91,7 +91,7 @@ def make_update(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMe
     new_state = TrainingState(policy_params, critic_params, target_policy, target_critic, policy_opt_state,
                               critic_opt_state, state.steps + 1)
     metrics = {"critic_loss": critic_loss, "actor_loss": actor_loss, **critic_aux, **actor_aux,
-               "critic_grad_norm": optax.global_norm(critic_grads), "policy_grad_norm": optax.global_norm(policy_grads)}
+               "critic_grad_norm": optax.tree.norm(critic_grads), "policy_grad_norm": optax.tree.norm(policy_grads)}
     return new_state, metrics
 
   return update

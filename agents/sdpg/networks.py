@@ -146,12 +146,12 @@ def generator_head_reference(base, q, w_q, w_out, b_out):
   return _head_forward(base, q, w_q, w_out, b_out)
 
 
-def _linear_params(in_dim, out_dim, name, fan_in=None):
+def _linear_params(in_dim, out_dim, name, fan_in=None, bias=True):
   """Haiku-Linear-style parameters (truncated normal, std 1/sqrt(fan_in)) without the layer's call."""
   fan_in = in_dim if fan_in is None else fan_in
   w = hk.get_parameter(f"{name}_w", (in_dim, out_dim),
                        init=hk.initializers.TruncatedNormal(1.0 / np.sqrt(fan_in)))
-  b = hk.get_parameter(f"{name}_b", (out_dim,), init=jnp.zeros)
+  b = hk.get_parameter(f"{name}_b", (out_dim,), init=jnp.zeros) if bias else None
   return w, b
 
 
@@ -178,10 +178,11 @@ def make_networks(spec: EnvironmentSpec, config: SDPGConfig) -> SDPGNetworks:
     if config.noise_layer == 2:
       h1 = jax.nn.relu(norm(hk.Linear(h1_size, name="critic_1")(o), "critic_ln_1"))
       fan_in = (h1_size + act_dim + d) if concat else None
+      # Three linear maps (of h1, a and q) and one bias: the authors' separate layers' biases sum to one.
       w_h, b2 = _linear_params(h1_size, h2_size, "critic_2h", fan_in)
-      w_a, _ = _linear_params(act_dim, h2_size, "critic_2a", fan_in)
-      w_q, b_q = _linear_params(d, h2_size, "critic_2q", fan_in)
-      base = h1 @ w_h + a @ w_a + b2 + (0.0 if concat else b_q)     # [B, H2], once per transition
+      w_a, _ = _linear_params(act_dim, h2_size, "critic_2a", fan_in, bias=False)
+      w_q, _ = _linear_params(d, h2_size, "critic_2q", fan_in, bias=False)
+      base = h1 @ w_h + a @ w_a + b2                                 # [B, H2], once per transition
       if not layernorm:
         w3, b3 = _linear_params(h2_size, 1, "critic_3")
         if noise_sorted and d == 1:
@@ -192,8 +193,8 @@ def make_networks(spec: EnvironmentSpec, config: SDPGConfig) -> SDPGNetworks:
       n = q.shape[1]
       fan_in = (spec.obs_dim + d) if concat else None
       w_o, b1 = _linear_params(spec.obs_dim, h1_size, "critic_1o", fan_in)
-      w_q, b_q = _linear_params(d, h1_size, "critic_1q", fan_in)
-      pre1 = (o @ w_o + b1)[:, None, :] + jnp.einsum("bnd,dh->bnh", q, w_q) + (0.0 if concat else b_q)
+      w_q, _ = _linear_params(d, h1_size, "critic_1q", fan_in, bias=False)
+      pre1 = (o @ w_o + b1)[:, None, :] + jnp.einsum("bnd,dh->bnh", q, w_q)
       h1 = jax.nn.relu(norm(pre1, "critic_ln_1"))                    # [B, n, H1]
       a_n = jnp.broadcast_to(a[:, None, :], (a.shape[0], n, act_dim))
       h2 = jax.nn.relu(norm(hk.Linear(h2_size, name="critic_2")(jnp.concatenate([h1, a_n], -1)), "critic_ln_2"))

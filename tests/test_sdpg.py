@@ -1,0 +1,158 @@
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import risk
+from agents.sdpg import SDPGBuilder, SDPGConfig, generate_return_samples
+from agents.sdpg import losses, networks as networks_lib
+from agents.sdpg.learning import NoiseSampler
+from sdpg_control.testing import agents as agent_testing
+
+
+def test_loss_by_hand_n3():
+  # generated z = (2, 0, 1) -> sorted (0, 1, 2) with tau_hat = 1/6, 1/2, 5/6; targets (.5, 1.5, 3); Huber zeta = 1.
+  # z=0, tau=1/6: u = .5, 1.5, 3 (all >= 0, weight 1/6); Huber .125, 1.0, 2.5 -> 3.625 / 6 = .604167
+  # z=1, tau=1/2: u = -.5, .5, 2 (weight .5 each); Huber .125, .125, 1.5 -> 1.75 * .5 = .875
+  # z=2, tau=5/6: u = -1.5, -.5, 1 (weights 1/6, 1/6, 5/6); Huber 1.0, .125, .5 -> .166667 + .020833 + .416667 = .604167
+  # sum 2.083333 / (n m = 9) = .231481 (the paper's 1/n^2; rlax's convention would give 3x this)
+  z = jnp.array([2.0, 0.0, 1.0])
+  target = jnp.array([0.5, 1.5, 3.0])
+  np.testing.assert_allclose(losses.sample_quantile_huber_loss(z, target, 1.0), 0.231481, rtol=1e-5)
+  np.testing.assert_allclose(losses.quantile_huber_loss(z[None], target[None], 1.0)[0], 0.231481, rtol=1e-5)
+
+
+def test_fused_loss_equals_reference_and_its_gradient():
+  key1, key2 = jax.random.split(jax.random.PRNGKey(0))
+  z = 3 * jax.random.normal(key1, (8, 51))
+  target = 3 * jax.random.normal(key2, (8, 51)) + 1
+  reference = lambda z: jnp.mean(jax.vmap(losses.sample_quantile_huber_loss, (0, 0, None))(z, target, 1.0))
+  fused = lambda z: jnp.mean(losses.quantile_huber_loss(z, target, 1.0))
+  np.testing.assert_allclose(fused(z), reference(z), rtol=1e-5)
+  np.testing.assert_allclose(jax.grad(fused)(z), jax.grad(reference)(z), rtol=1e-4, atol=1e-8)
+
+
+def test_loss_ignores_the_order_of_generated_samples():
+  z = jax.random.normal(jax.random.PRNGKey(1), (4, 11))
+  target = jax.random.normal(jax.random.PRNGKey(2), (4, 11))
+  perm = jax.random.permutation(jax.random.PRNGKey(3), 11)
+  np.testing.assert_allclose(losses.quantile_huber_loss(z[:, perm], target, 1.0),
+                             losses.quantile_huber_loss(z, target, 1.0), rtol=1e-6)
+  # The i-th smallest sample is the one weighted by tau_hat_i: moving the largest sample up costs weight 1 - tau_N.
+  g = jax.grad(lambda z: jnp.sum(losses.quantile_huber_loss(z, target + 100.0, 1.0)))(z)
+  order = jnp.argsort(z, axis=-1)
+  ranked = jnp.take_along_axis(g, order, axis=-1)
+  assert bool(jnp.all(jnp.diff(ranked, axis=-1) < 0))  # targets far above: grad -tau_hat_i / n, steeper with rank
+
+
+def test_sorted_head_equals_dense_head_values_and_gradients():
+  b, n, h = 16, 51, 64
+  keys = jax.random.split(jax.random.PRNGKey(4), 5)
+  base = jax.random.normal(keys[0], (b, h))
+  w_q = jax.random.normal(keys[1], (h,)).at[:3].set(0.0)  # include units that ignore the noise
+  w_out = jax.random.normal(keys[2], (h,))
+  q = jnp.sort(jax.random.normal(keys[3], (b, n)), axis=-1)
+  g = jax.random.normal(keys[4], (b, n))
+  dense = lambda base, w_q, w_out: networks_lib.generator_head_reference(base, q[..., None], w_q[None], w_out, 0.7)
+  fast = lambda base, w_q, w_out: networks_lib.generator_head_sorted(base, q, w_q, w_out, 0.7)
+  custom = lambda base, w_q, w_out: networks_lib.generator_head(base, q[..., None], w_q[None], w_out, 0.7)
+  np.testing.assert_allclose(fast(base, w_q, w_out), dense(base, w_q, w_out), rtol=1e-5, atol=1e-5)
+  ref = jax.grad(lambda *a: jnp.sum(g * dense(*a)), argnums=(0, 1, 2))(base, w_q, w_out)
+  for fn in (fast, custom):
+    got = jax.grad(lambda *a: jnp.sum(g * fn(*a)), argnums=(0, 1, 2))(base, w_q, w_out)
+    for x, y in zip(got, ref):
+      np.testing.assert_allclose(x, y, rtol=1e-4, atol=1e-4)
+
+
+TINY = SDPGConfig(policy_hidden_sizes=(16, 16), critic_hidden_sizes=(16, 12), num_samples=7, batch_size=8)
+
+
+def test_generator_samples_depend_on_noise_and_paths_agree():
+  spec = agent_testing.fake_spec()
+  nets = networks_lib.make_networks(spec, TINY)
+  params = nets.critic_init(jax.random.PRNGKey(0))
+  batch = agent_testing.random_transitions(spec, 4)
+  q1 = jnp.sort(jax.random.normal(jax.random.PRNGKey(1), (4, 7, 1)), axis=1)
+  q2 = jnp.sort(jax.random.normal(jax.random.PRNGKey(2), (4, 7, 1)), axis=1)
+  z1 = nets.critic_apply(params, batch.observation, batch.action, q1)
+  assert not np.allclose(z1, nets.critic_apply(params, batch.observation, batch.action, q2))
+  np.testing.assert_allclose(nets.critic_apply(params, batch.observation, batch.action, q1, True), z1, rtol=1e-5,
+                             atol=1e-6)
+
+
+@pytest.mark.parametrize("overrides", [{}, {"noise_layer": 1}, {"noise_mode": "concat"}, {"normalization": "layernorm"},
+                                       {"noise_dim": 3}])
+def test_learner_step_finite_traces_once_and_deterministic(overrides):
+  config = SDPGConfig(**{**TINY.__dict__, **overrides})
+  spec = agent_testing.fake_spec()
+
+  def make(seed):
+    return SDPGBuilder(config).make_learner(spec, risk.parse("cvar0.25"), seed,
+                                            agent_testing.batch_sampler(spec, config.batch_size))
+  a, b = make(0), make(0)
+  before = jax.tree_util.tree_map(np.array, a.state.critic_params)
+  for _ in range(4):
+    metrics = a.step()
+    b.step()
+  for key in ("critic_loss", "actor_loss", "q_mean", "q_risk", "z_std", "critic_grad_norm", "policy_grad_norm"):
+    assert np.isfinite(float(metrics[key])), key
+  assert a._update._cache_size() == 1
+  for x, y in zip(jax.tree_util.tree_leaves(a.state), jax.tree_util.tree_leaves(b.state)):
+    np.testing.assert_array_equal(x, y)
+  changed = [not np.allclose(x, y) for x, y in zip(jax.tree_util.tree_leaves(before),
+                                                   jax.tree_util.tree_leaves(a.state.critic_params))]
+  assert all(changed)
+
+
+def test_actor_gradient_uses_the_risk_measure():
+  spec = agent_testing.fake_spec()
+  nets = networks_lib.make_networks(spec, TINY)
+  policy_params = nets.policy_init(jax.random.PRNGKey(0))
+  critic_params = nets.critic_init(jax.random.PRNGKey(1))
+  # Skew the generator: a large weight on the noise makes the spread (and the tail) depend on the action.
+  critic_params["~"]["critic_2q_w"] = critic_params["~"]["critic_2q_w"] * 10.0
+  o = agent_testing.random_transitions(spec, 16).observation
+  q = jnp.sort(jax.random.normal(jax.random.PRNGKey(2), (16, 7, 1)), axis=1)
+  grads = {}
+  for name in ("neutral", "cvar0.1"):
+    actor = losses.make_losses(nets, TINY, risk.parse(name)).actor
+    grads[name] = jax.grad(lambda p: actor(p, critic_params, o, q)[0])(policy_params)
+  diff = jax.tree_util.tree_map(lambda x, y: float(jnp.max(jnp.abs(x - y))), grads["neutral"], grads["cvar0.1"])
+  assert max(jax.tree_util.tree_leaves(diff)) > 1e-6
+
+
+def test_arbitrary_resolution_and_noise_sampler():
+  spec = agent_testing.fake_spec()
+  nets = networks_lib.make_networks(spec, TINY)
+  params = nets.critic_init(jax.random.PRNGKey(0))
+  batch = agent_testing.random_transitions(spec, 3)
+  z = generate_return_samples(nets, params, batch.observation, batch.action, seed=0, num_samples=200)
+  assert z.shape == (3, 200) and bool(jnp.all(jnp.diff(z, axis=-1) >= 0))
+  sampler = NoiseSampler(0, 4, 9, 1, sort=True)
+  q = sampler()
+  assert q.shape == (3, 4, 9, 1) and np.all(np.diff(q, axis=2) >= 0)
+  state = sampler.save()
+  nxt = sampler()
+  sampler.restore(state)
+  np.testing.assert_array_equal(sampler(), nxt)
+
+
+def test_save_restore_round_trip():
+  spec = agent_testing.fake_spec()
+  batch = agent_testing.random_transitions(spec, TINY.batch_size)
+  make = lambda seed: SDPGBuilder(TINY).make_learner(spec, risk.parse("neutral"), seed, lambda: batch)
+  a = make(0)
+  a.step()
+  b = make(5)
+  b.restore(a.save())
+  a.step()
+  b.step()
+  for x, y in zip(jax.tree_util.tree_leaves(a.state), jax.tree_util.tree_leaves(b.state)):
+    np.testing.assert_array_equal(x, y)
+
+
+def test_bad_config_values():
+  for bad in ({"noise_layer": 3}, {"noise_mode": "mul"}, {"normalization": "batchnorm"}, {"num_samples": 0},
+              {"critic_hidden_sizes": (4, 4, 4)}, {"target_update_tau": 0.0}):
+    with pytest.raises(ValueError):
+      SDPGConfig(**bad)
