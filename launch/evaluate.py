@@ -1,0 +1,162 @@
+"""Evaluate a trained policy from a run folder: risk report, return histogram, and how well the critic knows its risk.
+
+  python launch/evaluate.py --workdir=runs/<name> --episodes=100
+  python launch/evaluate.py --workdir=runs/<name> --critic_samples=200 --risk=cvar0.25 --task=walker_run
+
+Loads the latest (or --checkpoint) checkpoint and runs seeded deterministic episodes. Writes into
+``<workdir>/evaluation/``: report.json, returns_histogram.png, critic_vs_monte_carlo.png (and video.gif with --video).
+"""
+import json
+import os
+import sys
+
+from absl import app, flags, logging
+
+FLAGS = flags.FLAGS
+flags.DEFINE_string("workdir", None, "The run folder written by launch/run.py.")
+flags.DEFINE_string("checkpoint", None, "A checkpoint file (default: the latest in <workdir>/checkpoints).")
+flags.DEFINE_integer("episodes", 100, "Deterministic evaluation episodes.")
+flags.DEFINE_integer("seed", 12345, "Seed of the evaluation environment.")
+flags.DEFINE_integer("critic_samples", 200, "SDPG: return samples drawn from the critic per initial state.")
+flags.DEFINE_string("risk", None, "Also report the critic's view under this risk measure (e.g. cvar0.25).")
+flags.DEFINE_string("task", None, "Evaluate on this task instead (same observation and action spec).")
+flags.DEFINE_bool("video", False, "Render the first episode to video.gif (needs MUJOCO_GL=egl or osmesa).")
+flags.DEFINE_string("out", None, "Output folder (default: <workdir>/evaluation[_<task>]).")
+
+
+def fail(message: str):
+  print(f"error: {message}", file=sys.stderr)
+  sys.exit(2)
+
+
+def main(argv):
+  if len(argv) > 1:
+    fail(f"unexpected arguments {argv[1:]}")
+  if not FLAGS.workdir:
+    fail("--workdir is required")
+  if FLAGS.episodes < 1:
+    fail(f"--episodes must be >= 1, got {FLAGS.episodes}")
+  import numpy as np
+  import risk
+  import agents
+  from sdpg_control import checkpointing, envs, evaluation, specs
+  from sdpg_control.experiments.run_experiment import _write_json, restore_learner
+
+  config_path = os.path.join(FLAGS.workdir, "config.json")
+  if not os.path.exists(config_path):
+    fail(f"{FLAGS.workdir!r} holds no run (no config.json)")
+  with open(config_path) as f:
+    saved = json.load(f)
+  exp = saved["experiment"]
+  try:
+    extra = risk.parse(FLAGS.risk) if FLAGS.risk else None
+  except ValueError as e:
+    fail(str(e))
+  train_measure = risk.parse(saved["risk"])
+  task = FLAGS.task or exp["task"]
+  try:
+    env = envs.make_environment(task, FLAGS.seed, exp["action_repeat"], exp["time_limit"])
+  except envs.UnknownTaskError as e:
+    fail(str(e))
+  _, config_cls = agents.AGENTS[saved["agent"]]
+  agent_config = config_cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in saved["agent_config"].items()})
+  builder = agents.make_builder(saved["agent"], agent_config)
+  spec = specs.make_environment_spec(env)
+  train_env = envs.make_environment(exp["task"], 0, exp["action_repeat"], exp["time_limit"])
+  train_spec = specs.make_environment_spec(train_env)
+  if (spec.obs_dim, spec.act_dim) != (train_spec.obs_dim, train_spec.act_dim):
+    fail(f"task {task!r} has observation/action sizes {(spec.obs_dim, spec.act_dim)}, the policy was trained on "
+         f"{exp['task']!r} with {(train_spec.obs_dim, train_spec.act_dim)}")
+  learner = builder.make_learner(spec, train_measure, 0, sample=lambda: None)
+  path = FLAGS.checkpoint or checkpointing.Checkpointer(os.path.join(FLAGS.workdir, "checkpoints")).latest()
+  if path is None:
+    fail(f"no checkpoint in {os.path.join(FLAGS.workdir, 'checkpoints')}")
+  try:
+    restore_learner(learner, checkpointing.load(path), path)
+  except checkpointing.CheckpointError as e:
+    fail(str(e))
+  policy_params, critic_params = learner.get_variables(["policy", "critic"])
+  out = FLAGS.out or os.path.join(FLAGS.workdir, "evaluation" if task == exp["task"] else f"evaluation_{task}")
+  os.makedirs(out, exist_ok=True)
+
+  episodes = evaluation.run_episodes(env, builder.make_policy(spec, evaluation=True), policy_params, FLAGS.episodes,
+                                     agent_config.discount, FLAGS.seed)
+  report = risk.episode_risk_report(episodes["returns"], seed=FLAGS.seed)
+  dist = builder.return_distribution(spec, critic_params, episodes["initial_observations"],
+                                     episodes["initial_actions"], FLAGS.seed, FLAGS.critic_samples)
+  values, weights = evaluation.pooled_prediction(dist)
+  mc = episodes["discounted_returns"]
+  critic = {
+      "w1_predicted_vs_monte_carlo": evaluation.wasserstein1(values, weights, mc, np.ones_like(mc)),
+      "predicted_mean": float(np.sum(values * weights) / np.sum(weights)),
+      "monte_carlo_discounted_mean": float(mc.mean()),
+      "discount": agent_config.discount,
+      "samples_per_state": FLAGS.critic_samples if dist.samples is not None else None,
+      "atoms": None if dist.atoms is None else len(dist.atoms),
+  }
+  for measure in [train_measure] + ([extra] if extra else []):
+    critic[f"predicted_{measure}"] = float(np.mean(evaluation.critic_view(dist, measure)))
+    critic[f"monte_carlo_{measure}"] = float(measure.from_samples(mc))
+  report.update({"task": task, "trained_on": exp["task"], "agent": saved["agent"], "risk": str(train_measure),
+                 "checkpoint": path, "critic": critic})
+  _write_json(os.path.join(out, "report.json"), report)
+  _plots(out, episodes, values, weights, dist)
+  print(risk.format_report(report))
+  print(f"critic at the initial states: W1(predicted, Monte-Carlo) = {critic['w1_predicted_vs_monte_carlo']:.3f}; "
+        f"predicted mean {critic['predicted_mean']:.2f}, Monte-Carlo discounted mean "
+        f"{critic['monte_carlo_discounted_mean']:.2f}")
+  if FLAGS.video:
+    _video(task, exp, builder, spec, policy_params, out)
+  print(f"written to {out}")
+
+
+def _plots(out, episodes, values, weights, dist):
+  import matplotlib
+  matplotlib.use("Agg")
+  import matplotlib.pyplot as plt
+  import numpy as np
+  fig, ax = plt.subplots(figsize=(6, 4))
+  ax.hist(episodes["returns"], bins=min(30, max(5, len(episodes["returns"]) // 3)))
+  ax.set_xlabel("episode return")
+  ax.set_ylabel("episodes")
+  fig.tight_layout()
+  fig.savefig(os.path.join(out, "returns_histogram.png"), dpi=100)
+  plt.close(fig)
+  fig, ax = plt.subplots(figsize=(6, 4))
+  mc = episodes["discounted_returns"]
+  lo, hi = min(values.min(), mc.min()), max(values.max(), mc.max())
+  bins = np.linspace(lo, hi + 1e-6, 41)
+  ax.hist(values, bins=bins, weights=weights, alpha=0.5, density=True, label="critic (initial states)")
+  ax.hist(mc, bins=bins, alpha=0.5, density=True, label="Monte-Carlo discounted returns")
+  ax.set_xlabel("discounted return")
+  ax.legend()
+  fig.tight_layout()
+  fig.savefig(os.path.join(out, "critic_vs_monte_carlo.png"), dpi=100)
+  plt.close(fig)
+
+
+def _video(task, exp, builder, spec, policy_params, out):
+  """Renders one episode; when no OpenGL backend is available, says how to get one (the rest has been written)."""
+  import jax
+  import numpy as np
+  from sdpg_control import envs
+  try:
+    env = envs.make_environment(task, FLAGS.seed, exp["action_repeat"], exp["time_limit"])
+    policy = jax.jit(builder.make_policy(spec, evaluation=True))
+    frames, timestep = [], env.reset()
+    while not timestep.last():
+      frames.append(env.physics.render(height=240, width=320, camera_id=0))
+      timestep = env.step(np.asarray(policy(policy_params, jax.random.PRNGKey(0), timestep.observation)))
+  except Exception as e:  # dm_control raises several types when no renderer exists
+    print(f"video skipped: no offscreen renderer ({type(e).__name__}: {e}). Install one and select it, e.g. "
+          "`apt-get install libosmesa6` and MUJOCO_GL=osmesa, or MUJOCO_GL=egl on a machine with a GPU driver.",
+          file=sys.stderr)
+    return
+  from PIL import Image
+  images = [Image.fromarray(f) for f in frames[::2]]
+  images[0].save(os.path.join(out, "video.gif"), save_all=True, append_images=images[1:], duration=40, loop=0)
+
+
+if __name__ == "__main__":
+  logging.set_verbosity(logging.WARNING)
+  app.run(main)

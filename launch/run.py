@@ -1,0 +1,146 @@
+"""Train an agent on a Control Suite task with a risk-aware actor objective, evaluate it, report risk metrics.
+
+  python launch/run.py --task=walker_walk --risk=cvar0.1
+  python launch/run.py --task=cartpole_swingup --agent=d4pg --num_steps=20000 --config=batch_size=128
+  python launch/run.py --workdir=runs/<name> --resume          # continue a stopped or killed run
+
+Every bad flag (unknown task, agent, risk spec or config field; a workdir that holds another run) stops the job
+before anything is created, with a message on stderr and exit code 2.
+"""
+import dataclasses
+import json
+import os
+import sys
+import time
+
+from absl import app, flags, logging
+
+FLAGS = flags.FLAGS
+flags.DEFINE_string("task", None, "Task name, domain_task (walker_walk, cartpole_swingup, ...). See --list_tasks.")
+flags.DEFINE_enum("agent", "sdpg", ["sdpg", "d4pg"], "Agent: sdpg (sample-based critic) or d4pg (categorical critic).")
+flags.DEFINE_string("risk", "neutral", "Risk measure of the actor objective: neutral, cvar<alpha>, var<alpha>, "
+                    "wang<eta>, pow<eta>, cpw<eta>, meanstd<lambda>, meanvar<lambda>, semidev<lambda>, entropic<beta>.")
+flags.DEFINE_integer("seed", 0, "Random seed (environments, networks, replay, exploration, noise).")
+flags.DEFINE_integer("num_steps", 1_000_000, "Environment steps of training (the paper: 1e6).")
+flags.DEFINE_integer("eval_every", 10_000, "Environment steps between evaluations.")
+flags.DEFINE_integer("eval_episodes", 10, "Deterministic-policy episodes per evaluation.")
+flags.DEFINE_float("updates_per_step", None, "Learner updates per environment step (default 1, as Algorithm 1 of the "
+                   "paper). Give this or --samples_per_insert, not both.")
+flags.DEFINE_float("samples_per_insert", None, "Acme's replay ratio: sampled transitions per inserted one; "
+                   "updates_per_step = samples_per_insert / batch_size (Acme's D4PG uses 32).")
+flags.DEFINE_integer("min_replay_size", None, "Transitions before learning starts (default: the agent's config).")
+flags.DEFINE_string("workdir", None, "Run folder (default: runs/<agent>_<task>_<risk>_seed<seed>_<time>).")
+flags.DEFINE_integer("checkpoint_every", 50_000, "Environment steps between checkpoints (at episode boundaries).")
+flags.DEFINE_integer("keep_checkpoints", 3, "How many checkpoints to keep.")
+flags.DEFINE_bool("resume", False, "Continue the run in --workdir from its latest checkpoint.")
+flags.DEFINE_string("config", "", "Agent config overrides, e.g. batch_size=512,num_samples=101 or "
+                    "critic_hidden_sizes=(64,64). Unknown fields and wrong types are rejected.")
+flags.DEFINE_integer("action_repeat", 1, "Control steps each action is held for.")
+flags.DEFINE_float("time_limit", None, "Episode length in seconds (default: the task's own).")
+flags.DEFINE_bool("list_tasks", False, "Print every task name and exit.")
+
+
+def fail(message: str) -> None:
+  print(f"error: {message}", file=sys.stderr)
+  sys.exit(2)
+
+
+def resolve():
+  """Validates every flag before anything is created; returns (experiment config, builder, workdir)."""
+  import risk
+  import agents
+  from sdpg_control import envs
+  from sdpg_control.experiments import ExperimentConfig, override_config
+
+  if FLAGS.task is None and not FLAGS.resume:
+    fail("--task is required (e.g. --task=walker_walk); list them with --list_tasks")
+  saved = None
+  if FLAGS.resume:
+    if not FLAGS.workdir:
+      fail("--resume needs --workdir=<the run folder>")
+    path = os.path.join(FLAGS.workdir, "config.json")
+    if not os.path.exists(path):
+      fail(f"--resume: {FLAGS.workdir!r} holds no run (no config.json)")
+    with open(path) as f:
+      saved = json.load(f)
+  task = FLAGS.task or saved["experiment"]["task"]
+  try:
+    envs.get_task(task)
+  except envs.UnknownTaskError as e:
+    fail(str(e))
+  try:
+    measure = risk.parse(FLAGS.risk if not saved or FLAGS["risk"].present else saved["risk"])
+  except ValueError as e:
+    fail(str(e))
+  agent = FLAGS.agent if not saved or FLAGS["agent"].present else saved["agent"]
+  _, config_cls = agents.AGENTS[agent]
+  base = config_cls(**_tuples(saved["agent_config"])) if saved and saved["agent"] == agent else config_cls()
+  try:
+    agent_config = override_config(base, FLAGS.config)
+  except ValueError as e:
+    fail(str(e))
+  if FLAGS.updates_per_step is not None and FLAGS.samples_per_insert is not None:
+    fail("give --updates_per_step or --samples_per_insert, not both")
+  if FLAGS.samples_per_insert is not None:
+    updates_per_step = FLAGS.samples_per_insert / agent_config.batch_size
+  elif FLAGS.updates_per_step is not None:
+    updates_per_step = FLAGS.updates_per_step
+  else:
+    updates_per_step = saved["experiment"]["updates_per_step"] if saved else 1.0
+  for name, value, low in (("num_steps", FLAGS.num_steps, 1), ("eval_every", FLAGS.eval_every, 1),
+                           ("eval_episodes", FLAGS.eval_episodes, 1), ("checkpoint_every", FLAGS.checkpoint_every, 1),
+                           ("keep_checkpoints", FLAGS.keep_checkpoints, 1), ("action_repeat", FLAGS.action_repeat, 1)):
+    if value < low:
+      fail(f"--{name} must be >= {low}, got {value}")
+  if updates_per_step <= 0:
+    fail(f"--updates_per_step must be > 0, got {updates_per_step}")
+  seed = FLAGS.seed if not saved or FLAGS["seed"].present else saved["experiment"]["seed"]
+  experiment = ExperimentConfig(
+      task=task, agent=agent, risk=str(measure), seed=seed, num_steps=FLAGS.num_steps, eval_every=FLAGS.eval_every,
+      eval_episodes=FLAGS.eval_episodes, updates_per_step=updates_per_step, min_replay_size=FLAGS.min_replay_size,
+      checkpoint_every=FLAGS.checkpoint_every, keep_checkpoints=FLAGS.keep_checkpoints,
+      action_repeat=FLAGS.action_repeat if not saved or FLAGS["action_repeat"].present
+      else saved["experiment"]["action_repeat"],
+      time_limit=FLAGS.time_limit if not saved or FLAGS["time_limit"].present else saved["experiment"]["time_limit"])
+  workdir = FLAGS.workdir or os.path.join(
+      "runs", f"{agent}_{task}_{measure}_seed{seed}_{time.strftime('%Y%m%d-%H%M%S')}")
+  if not FLAGS.resume and os.path.exists(os.path.join(workdir, "config.json")):
+    fail(f"{workdir!r} already holds a run; pass --resume to continue it, or choose another --workdir")
+  return experiment, agents.make_builder(agent, agent_config), workdir
+
+
+def _tuples(d: dict) -> dict:
+  return {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
+
+
+def main(argv):
+  if len(argv) > 1:
+    fail(f"unexpected arguments {argv[1:]}; flags are written --name=value")
+  if FLAGS.list_tasks:
+    from sdpg_control import envs
+    print("\n".join(envs.all_tasks()))
+    return
+  experiment_config, builder, workdir = resolve()
+  from sdpg_control import checkpointing
+  from sdpg_control.experiments import Experiment
+  import risk
+
+  experiment = Experiment(experiment_config, builder, workdir)
+  if FLAGS.resume:
+    try:
+      path = experiment.restore()
+    except checkpointing.CheckpointError as e:
+      older = experiment.checkpointer.paths()[:-1]
+      hint = f"; older checkpoints that may be intact: {', '.join(older)}" if older else ""
+      fail(f"{e}{hint}")
+    print(f"resumed from {path} at {experiment.counter.get('train_steps')} env steps", file=sys.stderr)
+  experiment.write_config()
+  print(f"run folder: {workdir}", file=sys.stderr)
+  report = experiment.run()
+  print(risk.format_report(report))
+  print(f"report: {os.path.join(workdir, 'eval_report.json')}; curve: {os.path.join(workdir, 'learning_curve.png')}")
+
+
+if __name__ == "__main__":
+  logging.set_verbosity(logging.WARNING)
+  app.run(main)

@@ -1,0 +1,67 @@
+"""Evaluation of a trained policy: episode returns, and the critic's predicted return distribution at the initial
+states against the Monte-Carlo discounted returns actually obtained from them."""
+from typing import Callable, Optional
+
+import jax
+import numpy as np
+
+from sdpg_control.experiments.builder import ReturnDistribution
+
+
+def wasserstein1(x, x_weights, y, y_weights) -> float:
+  """1-Wasserstein distance ``int |F_x - F_y| dz`` between two weighted discrete distributions on the real line."""
+  x, y = np.asarray(x, np.float64).ravel(), np.asarray(y, np.float64).ravel()
+  wx = np.asarray(x_weights, np.float64).ravel()
+  wy = np.asarray(y_weights, np.float64).ravel()
+  wx, wy = wx / wx.sum(), wy / wy.sum()
+  values = np.concatenate([x, y])
+  order = np.argsort(values, kind="stable")
+  values = values[order]
+  mass = np.concatenate([wx, -wy])[order]          # +x mass, -y mass
+  cdf_gap = np.cumsum(mass)[:-1]                    # F_x - F_y between consecutive support points
+  return float(np.sum(np.abs(cdf_gap) * np.diff(values)))
+
+
+def run_episodes(environment, policy: Callable, params, num_episodes: int, discount: float, seed: int,
+                 on_step: Optional[Callable] = None) -> dict:
+  """Runs deterministic episodes; returns initial observations [E, O], first actions [E, A], undiscounted returns
+  [E] and discounted returns ``sum_t discount**t r_{t+1}`` [E]. ``on_step(timestep)`` sees every step."""
+  policy = jax.jit(policy)
+  key = jax.random.PRNGKey(seed)
+  first_obs, first_actions, returns, discounted = [], [], [], []
+  for _ in range(num_episodes):
+    timestep = environment.reset()
+    first_obs.append(np.asarray(timestep.observation))
+    total, disc, factor, t = 0.0, 0.0, 1.0, 0
+    while not timestep.last():
+      key, sub = jax.random.split(key)
+      action = np.asarray(policy(params, sub, timestep.observation))
+      if t == 0:
+        first_actions.append(action)
+      timestep = environment.step(action)
+      if on_step is not None:
+        on_step(timestep)
+      total += float(timestep.reward)
+      disc += factor * float(timestep.reward)
+      factor *= discount * float(timestep.discount)
+      t += 1
+    returns.append(total)
+    discounted.append(disc)
+  return {"initial_observations": np.stack(first_obs), "initial_actions": np.stack(first_actions),
+          "returns": np.array(returns), "discounted_returns": np.array(discounted)}
+
+
+def pooled_prediction(dist: ReturnDistribution) -> tuple[np.ndarray, np.ndarray]:
+  """The equal-weight mixture over states of the predicted distributions, as (values, weights)."""
+  if dist.samples is not None:
+    samples = np.asarray(dist.samples)
+    return samples.ravel(), np.full(samples.size, 1.0 / samples.size)
+  probs, atoms = np.asarray(dist.probs), np.asarray(dist.atoms)
+  return atoms, probs.mean(axis=0)
+
+
+def critic_view(dist: ReturnDistribution, measure) -> np.ndarray:
+  """The risk measure of each state's predicted distribution: [E]."""
+  if dist.samples is not None:
+    return np.asarray(measure.from_samples(dist.samples))
+  return np.asarray(measure.from_categorical(dist.probs, dist.atoms))

@@ -1,0 +1,294 @@
+"""The single-process training driver: act, store, learn at a fixed ratio, evaluate, checkpoint, resume."""
+import csv
+import dataclasses
+import json
+import os
+import sys
+import time
+from typing import Optional
+
+import jax
+import numpy as np
+
+import risk
+from sdpg_control import actors, checkpointing, core, counting, environment_loop, envs, loggers, specs
+from sdpg_control.envs import state as env_state
+from sdpg_control.experiments.builder import AgentBuilder
+from sdpg_control.experiments.config import ExperimentConfig
+from sdpg_control.replay import NStepAdder, RateLimiter, ReplayBuffer
+
+CSV_LABELS = ("train", "eval", "learner")
+
+
+class LearningActor(core.Actor):
+  """The training actor: acts with exploration, feeds the adder, and runs the learner updates that are due.
+
+  The rate limiter decides from counts alone (transitions inserted, updates done), so the learner/actor ratio is a
+  config value and a resumed run schedules exactly the same updates.
+  """
+
+  def __init__(self, actor: actors.FeedForwardActor, learner: core.Learner, limiter: RateLimiter,
+               counter: counting.Counter, logger: loggers.Logger, log_every: int):
+    self._actor, self._learner, self._limiter = actor, learner, limiter
+    self._counter, self._logger, self._log_every = counter, logger, max(1, log_every)
+    self.last_metrics: dict = {}
+
+  def select_action(self, observation):
+    return self._actor.select_action(observation)
+
+  def observe_first(self, timestep):
+    self._actor.observe_first(timestep)
+
+  def observe(self, action, next_timestep):
+    self._actor.observe(action, next_timestep)
+
+  def update(self):
+    due = self._limiter.updates_due(self._counter.get("inserts"), self._counter.get("learner_steps"))
+    for _ in range(due):
+      metrics = self._learner.step()
+      steps = self._counter.increment(learner_steps=1)["learner_steps"]
+      if steps % self._log_every == 0:
+        self.last_metrics = {k: float(v) for k, v in metrics.items()}
+        self._logger.write({"env_steps": self._counter.get("train_steps"), "learner_steps": steps,
+                            **self.last_metrics})
+
+
+class Progress:
+  """A live progress line: env steps, steps/s, ETA, the last train and eval returns (time-throttled)."""
+
+  def __init__(self, total: int, every: float = 2.0, stream=None):
+    self._total, self._every, self._stream = total, every, stream or sys.stderr
+    self._last = 0.0
+    self._start_time, self._start_steps = time.monotonic(), None
+    self.train_return = self.eval_return = None
+
+  def update(self, steps: int, force: bool = False):
+    now = time.monotonic()
+    if self._start_steps is None:
+      self._start_steps, self._start_time = steps, now
+    if not force and now - self._last < self._every:
+      return
+    self._last = now
+    rate = (steps - self._start_steps) / max(now - self._start_time, 1e-9)
+    eta = (self._total - steps) / rate if rate > 0 else float("inf")
+    eta_text = time.strftime("%H:%M:%S", time.gmtime(eta)) if np.isfinite(eta) else "--:--:--"
+    fmt = lambda x: "-" if x is None else f"{x:.1f}"
+    line = (f"steps {steps}/{self._total} ({100 * steps / max(self._total, 1):.0f}%) | {rate:.0f} steps/s | "
+            f"ETA {eta_text} | train return {fmt(self.train_return)} | eval return {fmt(self.eval_return)}")
+    print(line, file=self._stream, flush=True)
+
+
+class Experiment:
+  """A training run in ``workdir``: config.json, train/eval/learner CSVs, checkpoints/, and at the end
+  ``eval_report.json`` and ``learning_curve.png``."""
+
+  def __init__(self, config: ExperimentConfig, builder: AgentBuilder, workdir: str, progress: bool = True):
+    self.config, self.builder, self.workdir = config, builder, workdir
+    self.measure = risk.parse(config.risk)
+    agent_config = builder.config
+    seed = config.seed
+    self.env = envs.make_environment(config.task, seed, config.action_repeat, config.time_limit)
+    self.eval_env = envs.make_environment(config.task, seed + 10_000, config.action_repeat, config.time_limit)
+    self.spec = specs.make_environment_spec(self.env)
+    self.counter = counting.Counter()
+    self.replay = ReplayBuffer(agent_config.max_replay_size, self.spec.obs_dim, self.spec.act_dim, seed=seed)
+
+    def insert(transition):
+      self.replay.add(transition)
+      self.counter.increment(inserts=1)
+
+    self.adder = NStepAdder(insert, agent_config.n_step, agent_config.discount)
+    batch_size = agent_config.batch_size
+    self.learner = builder.make_learner(self.spec, self.measure, seed, lambda: self.replay.sample(batch_size))
+    self.actor = actors.FeedForwardActor(builder.make_policy(self.spec, evaluation=False), self.learner, seed + 1,
+                                         self.adder)
+    self.eval_actor = actors.FeedForwardActor(builder.make_policy(self.spec, evaluation=True), self.learner,
+                                              seed + 2, adder=None)
+    min_replay = config.min_replay_size if config.min_replay_size is not None else agent_config.min_replay_size
+    self.limiter = RateLimiter(config.updates_per_step, max(min_replay, batch_size))
+    os.makedirs(workdir, exist_ok=True)
+    self.checkpointer = checkpointing.Checkpointer(os.path.join(workdir, "checkpoints"), config.keep_checkpoints)
+    self._logs = {label: loggers.CSVLogger(workdir, label) for label in CSV_LABELS}
+    self.learning_actor = LearningActor(self.actor, self.learner, self.limiter, self.counter, self._logs["learner"],
+                                        config.learner_log_every)
+    self.train_loop = environment_loop.EnvironmentLoop(self.env, self.learning_actor, self.counter,
+                                                       label="train")
+    self.eval_counter = counting.Counter()
+    self.eval_loop = environment_loop.EnvironmentLoop(self.eval_env, self.eval_actor, self.eval_counter,
+                                                      label="eval", should_update=False)
+    self.progress = Progress(config.num_steps) if progress else None
+    self._next_eval = 0
+    self._last_checkpoint = 0
+
+  # --- the resolved config --------------------------------------------------------------------------------------
+  def describe(self) -> dict:
+    return {"experiment": dataclasses.asdict(self.config), "agent": self.builder.name,
+            "agent_config": dataclasses.asdict(self.builder.config), "risk": str(self.measure),
+            "jax": jax.__version__}
+
+  def write_config(self) -> None:
+    path = os.path.join(self.workdir, "config.json")
+    tmp = path + ".tmp"
+    with open(tmp, "w") as f:
+      json.dump(self.describe(), f, indent=2)
+    os.replace(tmp, path)
+
+  # --- checkpoints ----------------------------------------------------------------------------------------------
+  def _checkpoint_tree(self) -> dict:
+    learner_leaves, treedef = jax.tree_util.tree_flatten(self.learner.save())
+    return {
+        "describe": json.dumps(self.describe(), sort_keys=True),
+        "learner": {"leaves": [np.asarray(x) if hasattr(x, "shape") else x for x in learner_leaves],
+                    "treedef": str(treedef)},
+        "replay": self.replay.save(), "adder": self.adder.save(), "actor": self.actor.save(),
+        "eval_actor": self.eval_actor.save(), "counter": self.counter.save(),
+        "eval_counter": self.eval_counter.save(),
+        "env": env_state.get_random_state(self.env), "eval_env": env_state.get_random_state(self.eval_env),
+        "schedule": {"next_eval": self._next_eval, "last_checkpoint": self._last_checkpoint},
+    }
+
+  def save_checkpoint(self) -> str:
+    self._last_checkpoint = self.counter.get("train_steps")
+    return self.checkpointer.save(self._last_checkpoint, self._checkpoint_tree())
+
+  def restore(self, path: Optional[str] = None) -> str:
+    """Restores the latest (or the given) checkpoint; raises CheckpointError and changes nothing on failure."""
+    path = path or self.checkpointer.latest()
+    if path is None:
+      raise checkpointing.CheckpointError(f"no checkpoint in {self.checkpointer.directory}")
+    tree = checkpointing.load(path)
+    saved = json.loads(tree["describe"])
+    mine = self.describe()
+    for key in ("agent", "agent_config", "risk"):
+      if saved[key] != mine[key]:
+        raise checkpointing.CheckpointError(
+            f"{path}: checkpoint is incompatible with this run: {key} is {saved[key]!r}, this run has {mine[key]!r}")
+    for key in ("task", "seed", "action_repeat", "time_limit"):
+      if saved["experiment"][key] != mine["experiment"][key]:
+        raise checkpointing.CheckpointError(
+            f"{path}: checkpoint is incompatible with this run: {key} is {saved['experiment'][key]!r}, this run has "
+            f"{mine['experiment'][key]!r}")
+    restore_learner(self.learner, tree, path)
+    self.replay.restore(tree["replay"])
+    self.adder.restore(tree["adder"])
+    self.actor.restore(tree["actor"])
+    self.eval_actor.restore(tree["eval_actor"])
+    self.counter.restore(tree["counter"])
+    self.eval_counter.restore(tree["eval_counter"])
+    env_state.set_random_state(self.env, tree["env"])
+    env_state.set_random_state(self.eval_env, tree["eval_env"])
+    self._next_eval = int(tree["schedule"]["next_eval"])
+    self._last_checkpoint = int(tree["schedule"]["last_checkpoint"])
+    self._truncate_logs(self.counter.get("train_steps"))
+    return path
+
+  def _truncate_logs(self, env_steps: int) -> None:
+    """Drops the CSV rows logged after the checkpoint (a killed run logged them; the resumed run logs them again)."""
+    for label, logger in self._logs.items():
+      logger.close()
+      path = logger.path
+      if not os.path.exists(path):
+        continue
+      with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+      if not rows or "env_steps" not in rows[0]:
+        continue
+      column = rows[0].index("env_steps")
+      kept = [rows[0]] + [r for r in rows[1:] if r and float(r[column]) <= env_steps]
+      tmp = path + ".tmp"
+      with open(tmp, "w", newline="") as f:
+        csv.writer(f).writerows(kept)
+      os.replace(tmp, path)
+
+  # --- the run --------------------------------------------------------------------------------------------------
+  def evaluate(self, num_episodes: int) -> dict:
+    results = self.eval_loop.run(num_episodes=num_episodes)
+    returns = np.array([r["episode_return"] for r in results])
+    row = {"env_steps": self.counter.get("train_steps"), "learner_steps": self.counter.get("learner_steps"),
+           "episodes": len(returns), "return_mean": float(returns.mean()), "return_std": float(returns.std()),
+           "return_min": float(returns.min()),
+           "return_cvar_0.1": float(risk.RiskMeasure("cvar", 0.1).from_samples(returns))}
+    return row, returns
+
+  def run(self) -> dict:
+    """Trains until ``num_steps`` env steps, evaluating and checkpointing on schedule; returns the final report."""
+    config = self.config
+    total = config.num_steps
+    while self.counter.get("train_steps") < total:
+      steps = self.counter.get("train_steps")
+      if steps >= self._next_eval:
+        row, _ = self.evaluate(config.eval_episodes)
+        self._logs["eval"].write(row)
+        if self.progress:
+          self.progress.eval_return = row["return_mean"]
+        self._next_eval = steps + config.eval_every
+      result = self.train_loop.run_episode(max_steps=total - steps)
+      self._logs["train"].write({"env_steps": result["train_steps"], "episodes": result["train_episodes"],
+                                 "learner_steps": self.counter.get("learner_steps"),
+                                 "episode_return": result["episode_return"],
+                                 "episode_length": result["episode_length"],
+                                 "steps_per_second": result["steps_per_second"],
+                                 "env_seconds": result["env_seconds"], "actor_seconds": result["actor_seconds"],
+                                 "update_seconds": result["update_seconds"],
+                                 "episode_seconds": result["episode_seconds"]})
+      if self.progress:
+        self.progress.train_return = result["episode_return"]
+        self.progress.update(self.counter.get("train_steps"))
+      if self.counter.get("train_steps") - self._last_checkpoint >= config.checkpoint_every:
+        self.save_checkpoint()
+    if self.progress:
+      self.progress.update(self.counter.get("train_steps"), force=True)
+    row, returns = self.evaluate(config.eval_episodes)
+    self._logs["eval"].write(row)
+    if self.counter.get("train_steps") != self._last_checkpoint or not self.checkpointer.latest():
+      self.save_checkpoint()
+    report = risk.episode_risk_report(returns, seed=config.seed)
+    report.update({"env_steps": self.counter.get("train_steps"), "task": config.task, "agent": self.builder.name,
+                   "risk": str(self.measure)})
+    _write_json(os.path.join(self.workdir, "eval_report.json"), report)
+    plot_learning_curve(os.path.join(self.workdir, "eval.csv"), os.path.join(self.workdir, "learning_curve.png"),
+                        title=f"{self.builder.name} {config.task} {self.measure}")
+    for logger in self._logs.values():
+      logger.close()
+    return report
+
+
+def restore_learner(learner: core.Learner, tree: dict, path: str) -> None:
+  """Restores a learner from a loaded checkpoint, against the structure of the learner's own state."""
+  template_leaves, treedef = jax.tree_util.tree_flatten(learner.save())
+  if tree["learner"]["treedef"] != str(treedef) or len(tree["learner"]["leaves"]) != len(template_leaves):
+    raise checkpointing.CheckpointError(f"{path}: learner state does not match this agent's structure "
+                                        "(another agent or other network sizes)")
+  try:
+    learner.restore(jax.tree_util.tree_unflatten(treedef, tree["learner"]["leaves"]))
+  except ValueError as e:
+    raise checkpointing.CheckpointError(f"{path}: {e}") from None
+
+
+def _write_json(path: str, obj) -> None:
+  tmp = path + ".tmp"
+  with open(tmp, "w") as f:
+    json.dump(obj, f, indent=2)
+  os.replace(tmp, path)
+
+
+def plot_learning_curve(eval_csv: str, out_png: str, title: str = "") -> None:
+  """Evaluation return (mean, with the min and CVaR_0.1 below it) against env steps."""
+  import matplotlib
+  matplotlib.use("Agg")
+  import matplotlib.pyplot as plt
+  with open(eval_csv, newline="") as f:
+    rows = list(csv.DictReader(f))
+  steps = [float(r["env_steps"]) for r in rows]
+  fig, ax = plt.subplots(figsize=(6, 4))
+  ax.plot(steps, [float(r["return_mean"]) for r in rows], marker="o", label="mean")
+  ax.plot(steps, [float(r["return_cvar_0.1"]) for r in rows], linestyle="--", label="CVaR 0.1")
+  ax.set_xlabel("environment steps")
+  ax.set_ylabel("evaluation return")
+  ax.set_title(title)
+  ax.legend()
+  fig.tight_layout()
+  tmp = out_png + ".tmp.png"
+  fig.savefig(tmp, dpi=100)
+  plt.close(fig)
+  os.replace(tmp, out_png)
