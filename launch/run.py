@@ -37,6 +37,7 @@ flags.DEFINE_string("config", "", "Agent config overrides, e.g. batch_size=512,n
                     "critic_hidden_sizes=(64,64). Unknown fields and wrong types are rejected.")
 flags.DEFINE_integer("action_repeat", 1, "Control steps each action is held for.")
 flags.DEFINE_float("time_limit", None, "Episode length in seconds (default: the task's own).")
+flags.DEFINE_integer("learner_log_every", 1000, "Learner updates between rows of learner.csv.")
 flags.DEFINE_bool("list_tasks", False, "Print every task name and exit.")
 
 
@@ -89,7 +90,8 @@ def resolve():
     updates_per_step = saved["experiment"]["updates_per_step"] if saved else 1.0
   for name, value, low in (("num_steps", FLAGS.num_steps, 1), ("eval_every", FLAGS.eval_every, 1),
                            ("eval_episodes", FLAGS.eval_episodes, 1), ("checkpoint_every", FLAGS.checkpoint_every, 1),
-                           ("keep_checkpoints", FLAGS.keep_checkpoints, 1), ("action_repeat", FLAGS.action_repeat, 1)):
+                           ("keep_checkpoints", FLAGS.keep_checkpoints, 1), ("action_repeat", FLAGS.action_repeat, 1),
+                           ("learner_log_every", FLAGS.learner_log_every, 1)):
     if value < low:
       fail(f"--{name} must be >= {low}, got {value}")
   if updates_per_step <= 0:
@@ -99,6 +101,7 @@ def resolve():
       task=task, agent=agent, risk=str(measure), seed=seed, num_steps=FLAGS.num_steps, eval_every=FLAGS.eval_every,
       eval_episodes=FLAGS.eval_episodes, updates_per_step=updates_per_step, min_replay_size=FLAGS.min_replay_size,
       checkpoint_every=FLAGS.checkpoint_every, keep_checkpoints=FLAGS.keep_checkpoints,
+      learner_log_every=FLAGS.learner_log_every,
       action_repeat=FLAGS.action_repeat if not saved or FLAGS["action_repeat"].present
       else saved["experiment"]["action_repeat"],
       time_limit=FLAGS.time_limit if not saved or FLAGS["time_limit"].present else saved["experiment"]["time_limit"])

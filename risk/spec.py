@@ -172,6 +172,12 @@ def parse(spec: str) -> RiskMeasure:
     raise ValueError(f"risk spec {spec!r}: expected a measure name then a number (e.g. cvar0.1); "
                      f"allowed: {allowed_specs()}")
   name, number = match.group(1), match.group(2)
+  if name not in _KINDS and not number:
+    # "cvarx": a known measure followed by letters only reads as a malformed number, not an unknown measure.
+    prefixes = [k for k in _KINDS if name.startswith(k) and _KINDS[k].param is not None]
+    if prefixes:
+      known = max(prefixes, key=len)
+      name, number = known, text[len(known):]
   kind = _KINDS.get(name)
   if kind is not None and kind.param is not None and number and not _NUMBER.fullmatch(number):
     raise ValueError(f"risk spec {spec!r}: malformed number {number!r} for {kind.param}; write it like 0.1, -0.75 "

@@ -158,7 +158,7 @@ class Experiment:
       raise checkpointing.CheckpointError(f"no checkpoint in {self.checkpointer.directory}")
     tree = checkpointing.load(path)
     saved = json.loads(tree["describe"])
-    mine = self.describe()
+    mine = json.loads(json.dumps(self.describe()))  # tuples become lists, as in the saved copy
     for key in ("agent", "agent_config", "risk"):
       if saved[key] != mine[key]:
         raise checkpointing.CheckpointError(

@@ -1,0 +1,167 @@
+"""Command lines and the experiment driver: smoke runs, kill and resume, corrupt checkpoints, bad flags."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import jax
+import numpy as np
+import pytest
+
+import agents
+from agents.d4pg import D4PGConfig
+from agents.sdpg import SDPGConfig
+from sdpg_control import checkpointing
+from sdpg_control.experiments import Experiment, ExperimentConfig
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+PY = sys.executable
+TINY = {"sdpg": "batch_size=16,num_samples=9,critic_hidden_sizes=(16,16),policy_hidden_sizes=(16,16)",
+        "d4pg": "batch_size=16,num_atoms=11,critic_hidden_sizes=(16,16),policy_hidden_sizes=(16,16)"}
+SMALL_RUN = ["--task=cartpole_balance", "--time_limit=1", "--num_steps=300", "--eval_every=150", "--eval_episodes=2",
+             "--min_replay_size=50", "--checkpoint_every=100", "--learner_log_every=50"]
+
+
+def run(script, *args, cwd):
+  env = {**os.environ, "MUJOCO_GL": "disable", "JAX_PLATFORMS": "cpu"}
+  return subprocess.run([PY, os.path.join(ROOT, "launch", script), *args], cwd=cwd, env=env, capture_output=True,
+                        text=True, timeout=300)
+
+
+@pytest.mark.parametrize("agent", ["sdpg", "d4pg"])
+def test_run_smoke_and_evaluate(agent, tmp_path):
+  workdir = tmp_path / "run"
+  result = run("run.py", f"--agent={agent}", "--risk=cvar0.25", f"--config={TINY[agent]}", f"--workdir={workdir}",
+               *SMALL_RUN, cwd=tmp_path)
+  assert result.returncode == 0, result.stderr[-3000:]
+  for name in ("config.json", "train.csv", "eval.csv", "learner.csv", "eval_report.json", "learning_curve.png"):
+    assert (workdir / name).exists(), name
+  config = json.loads((workdir / "config.json").read_text())
+  assert config["agent"] == agent and config["risk"] == "cvar0.25" and config["agent_config"]["batch_size"] == 16
+  assert len(os.listdir(workdir / "checkpoints")) == 3  # 100, 200, 300: the last k = 3 kept
+  report = json.loads((workdir / "eval_report.json").read_text())
+  assert report["env_steps"] == 300 and "cvar_0.1" in report["stats"]
+  eval_rows = (workdir / "eval.csv").read_text().strip().splitlines()
+  assert len(eval_rows) == 1 + 3  # header, evaluations at 0, 150 and the final one
+  result = run("evaluate.py", f"--workdir={workdir}", "--episodes=3", "--critic_samples=50", "--risk=wang-0.5",
+               cwd=tmp_path)
+  assert result.returncode == 0, result.stderr[-3000:]
+  out = workdir / "evaluation"
+  report = json.loads((out / "report.json").read_text())
+  assert np.isfinite(report["critic"]["w1_predicted_vs_monte_carlo"])
+  assert "predicted_wang-0.5" in report["critic"] and report["num_episodes"] == 3
+  assert (out / "returns_histogram.png").exists() and (out / "critic_vs_monte_carlo.png").exists()
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--task=walker_wlak"], "Did you mean: walker_walk"),
+    (["--task=walker_walk", "--risk=cvar2"], "out of range"),
+    (["--task=walker_walk", "--risk=cvarx"], "malformed number"),
+    (["--task=walker_walk", "--config=batch_sise=3"], "unknown config field 'batch_sise'"),
+    (["--task=walker_walk", "--config=num_samples=1.5"], "takes an int"),
+    (["--task=walker_walk", "--updates_per_step=1", "--samples_per_insert=32"], "not both"),
+    (["--resume", "--workdir=nowhere"], "holds no run"),
+])
+def test_bad_flags_fail_before_creating_anything(args, message, tmp_path):
+  result = run("run.py", *args, cwd=tmp_path)
+  assert result.returncode == 2, result.stderr[-2000:]
+  assert message in result.stderr
+  assert os.listdir(tmp_path) == []  # nothing created, not even runs/
+
+
+def test_unknown_agent_is_a_usage_error(tmp_path):
+  result = run("run.py", "--task=walker_walk", "--agent=ppo", cwd=tmp_path)
+  assert result.returncode != 0 and "sdpg|d4pg" in result.stderr and os.listdir(tmp_path) == []
+
+
+def test_workdir_with_another_run_needs_resume(tmp_path):
+  (tmp_path / "run").mkdir()
+  (tmp_path / "run" / "config.json").write_text("{}")
+  result = run("run.py", "--task=walker_walk", f"--workdir={tmp_path / 'run'}", cwd=tmp_path)
+  assert result.returncode == 2 and "--resume" in result.stderr
+  assert os.listdir(tmp_path / "run") == ["config.json"]
+
+
+def _experiment(workdir, num_steps, agent="sdpg"):
+  config = ExperimentConfig(task="cartpole_balance", agent=agent, risk="cvar0.5", seed=1, num_steps=num_steps,
+                            eval_every=100, eval_episodes=1, min_replay_size=40, checkpoint_every=100,
+                            time_limit=1.0, learner_log_every=10)
+  agent_config = (SDPGConfig(batch_size=16, num_samples=5, critic_hidden_sizes=(16, 16), policy_hidden_sizes=(16,))
+                  if agent == "sdpg" else
+                  D4PGConfig(batch_size=16, num_atoms=11, critic_hidden_sizes=(16, 16), policy_hidden_sizes=(16,)))
+  return Experiment(config, agents.make_builder(agent, agent_config), str(workdir), progress=False)
+
+
+@pytest.mark.parametrize("agent", ["sdpg", "d4pg"])
+def test_stopped_and_resumed_run_equals_uninterrupted_run(agent, tmp_path):
+  straight = _experiment(tmp_path / "straight", 300, agent)
+  straight.run()
+  first = _experiment(tmp_path / "resumed", 200, agent)  # stops at a checkpoint (an episode boundary: 100 steps)
+  first.run()
+  second = _experiment(tmp_path / "resumed", 300, agent)
+  second.restore()
+  assert second.counter.get("train_steps") == 200
+  second.run()
+  for a, b in zip(jax.tree_util.tree_leaves(straight.learner.save()), jax.tree_util.tree_leaves(second.learner.save())):
+    np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+  assert straight.counter.get_counts() == second.counter.get_counts()
+  train_a = (tmp_path / "straight" / "train.csv").read_text().splitlines()
+  train_b = (tmp_path / "resumed" / "train.csv").read_text().splitlines()
+  column = train_a[0].split(",").index("episode_return")
+  assert [r.split(",")[column] for r in train_a] == [r.split(",")[column] for r in train_b]
+
+
+def test_corrupt_checkpoint_gives_a_clear_error_and_keeps_the_previous_one(tmp_path):
+  experiment = _experiment(tmp_path / "run", 200)
+  experiment.run()
+  paths = experiment.checkpointer.paths()
+  assert len(paths) == 2
+  previous = open(paths[0], "rb").read()
+  data = open(paths[-1], "rb").read()
+  with open(paths[-1], "wb") as f:  # truncate the newest
+    f.write(data[: len(data) // 2])
+  resumed = _experiment(tmp_path / "run", 300)
+  with pytest.raises(checkpointing.CheckpointError, match="corrupt or truncated"):
+    resumed.restore()
+  assert open(paths[0], "rb").read() == previous
+  resumed.restore(paths[0])  # the previous checkpoint is intact and usable
+  assert resumed.counter.get("train_steps") == 100
+  flipped = bytearray(data)
+  flipped[len(flipped) // 2] ^= 0xFF  # one corrupted byte inside an array
+  with open(paths[-1], "wb") as f:
+    f.write(bytes(flipped))
+  with pytest.raises(checkpointing.CheckpointError):
+    _experiment(tmp_path / "run", 300).restore()
+
+
+def test_incompatible_checkpoint(tmp_path):
+  _experiment(tmp_path / "run", 100).run()
+  other = _experiment(tmp_path / "run", 200, agent="d4pg")
+  with pytest.raises(checkpointing.CheckpointError, match="incompatible"):
+    other.restore()
+
+
+def test_kill_dash_nine_then_resume(tmp_path):
+  workdir = tmp_path / "run"
+  args = ["--agent=d4pg", f"--config={TINY['d4pg']}", f"--workdir={workdir}", "--task=cartpole_balance",
+          "--time_limit=1", "--num_steps=100000", "--eval_every=100000", "--eval_episodes=1", "--min_replay_size=50",
+          "--checkpoint_every=100"]
+  env = {**os.environ, "MUJOCO_GL": "disable", "JAX_PLATFORMS": "cpu"}
+  proc = subprocess.Popen([PY, os.path.join(ROOT, "launch", "run.py"), *args], cwd=tmp_path, env=env,
+                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+  checkpoints = workdir / "checkpoints"
+  deadline = time.time() + 120
+  while time.time() < deadline and not (checkpoints.exists() and len(os.listdir(checkpoints)) >= 2):
+    time.sleep(0.2)
+  proc.send_signal(signal.SIGKILL)
+  proc.wait()
+  assert checkpoints.exists() and len(os.listdir(checkpoints)) >= 2
+  latest = max(int(p[5:15]) for p in os.listdir(checkpoints) if p.startswith("ckpt_") and p.endswith(".npz"))
+  result = run("run.py", f"--workdir={workdir}", "--resume", f"--num_steps={latest + 200}", "--eval_every=100000",
+               "--eval_episodes=1", "--checkpoint_every=100", cwd=tmp_path)
+  assert result.returncode == 0, result.stderr[-3000:]
+  assert f"resumed from" in result.stderr and f"at {latest} env steps" in result.stderr
+  report = json.loads((workdir / "eval_report.json").read_text())
+  assert report["env_steps"] == latest + 200
