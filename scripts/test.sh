@@ -4,10 +4,6 @@
 #   bash scripts/test.sh -m slow    # the slow learning tests
 set -euo pipefail
 cd "$(dirname "$0")/.."
-PYTHON="${PYTHON:-python3}"
-if [ ! -x .venv/bin/python ]; then
-  "$PYTHON" -m venv .venv
-fi
-.venv/bin/python -m pip install --quiet --disable-pip-version-check -e '.[test]'
+bash scripts/setup.sh
 export MUJOCO_GL="${MUJOCO_GL:-disable}" JAX_PLATFORMS="${JAX_PLATFORMS:-cpu}"
 exec .venv/bin/python -m pytest -q "$@"
