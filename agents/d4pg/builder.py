@@ -29,14 +29,10 @@ class D4PGBuilder(AgentBuilder):
   name = "d4pg"
 
   def __init__(self, config: D4PGConfig = D4PGConfig()):
-    self.config = config
-    self._networks = {}
+    super().__init__(config)
 
-  def networks(self, spec):
-    key = (spec.obs_dim, spec.act_dim)
-    if key not in self._networks:
-      self._networks[key] = make_networks(spec, self.config)
-    return self._networks[key]
+  def make_networks(self, spec):
+    return make_networks(spec, self.config)
 
   def make_learner(self, spec, risk_measure, seed, sample):
     return D4PGLearner(self.networks(spec), self.config, risk_measure, jax.random.PRNGKey(seed), sample)

@@ -22,14 +22,10 @@ class SDPGBuilder(AgentBuilder):
   name = "sdpg"
 
   def __init__(self, config: SDPGConfig = SDPGConfig()):
-    self.config = config
-    self._networks = {}
+    super().__init__(config)
 
-  def networks(self, spec):
-    key = (spec.obs_dim, spec.act_dim)
-    if key not in self._networks:
-      self._networks[key] = make_networks(spec, self.config)
-    return self._networks[key]
+  def make_networks(self, spec):
+    return make_networks(spec, self.config)
 
   def make_learner(self, spec, risk_measure, seed, sample):
     return SDPGLearner(self.networks(spec), self.config, risk_measure, int(seed), sample)

@@ -18,6 +18,21 @@ class AgentBuilder(abc.ABC):
   name: str
   config: Any
 
+  def __init__(self, config):
+    self.config = config
+    self._networks = {}
+
+  @abc.abstractmethod
+  def make_networks(self, spec: specs.EnvironmentSpec):
+    """The agent's networks (pure init/apply pairs) for ``spec``."""
+
+  def networks(self, spec: specs.EnvironmentSpec):
+    """:meth:`make_networks`, built once per (observation, action) size and reused by learner and policies."""
+    key = (spec.obs_dim, spec.act_dim)
+    if key not in self._networks:
+      self._networks[key] = self.make_networks(spec)
+    return self._networks[key]
+
   @abc.abstractmethod
   def make_learner(self, spec: specs.EnvironmentSpec, risk_measure, seed: int,
                    sample: Callable) -> core.Learner:
