@@ -130,3 +130,14 @@ def test_layernorm_network_option():
   assert np.isfinite(float(learner.step()["critic_loss"]))
   with pytest.raises(ValueError, match="unknown network kind"):
     _learner(D4PGConfig(**{**TINY.__dict__, "network": "resnet"}))
+
+
+def test_warns_when_the_target_keeps_falling_off_the_support(caplog):
+  # Rewards in [0, 1] on a support of [-0.1, 0.1]: most of every target lies above vmax.
+  narrow = D4PGConfig(**{**TINY.__dict__, "vmin": -0.1, "vmax": 0.1})
+  learner = _learner(narrow)
+  with caplog.at_level("WARNING"):
+    for _ in range(500):
+      metrics = learner.step()
+  assert float(metrics["clipped_high"]) > 0.5
+  assert any("outside the support" in r.getMessage() for r in caplog.records)

@@ -79,13 +79,16 @@ class D4PGLearner(learners.JaxLearner):
     self._support = (config.vmin, config.vmax)
     self._clipped_ema = None
     self._warned = False
+    self._num_steps = 0
 
   def step(self):
     metrics = super().step()
-    if not self._warned:
+    self._num_steps += 1
+    # Checked every 100 updates only: reading a metric waits for the update, which would stall jax's async dispatch.
+    if not self._warned and self._num_steps % 100 == 0:
       clipped = float(metrics["clipped_low"]) + float(metrics["clipped_high"])
-      self._clipped_ema = clipped if self._clipped_ema is None else 0.99 * self._clipped_ema + 0.01 * clipped
-      if int(self.state.steps) >= 500 and self._clipped_ema > self._threshold:
+      self._clipped_ema = clipped if self._clipped_ema is None else 0.9 * self._clipped_ema + 0.1 * clipped
+      if self._num_steps >= 500 and self._clipped_ema > self._threshold:
         logging.warning("D4PG: %.1f%% of the target mass falls outside the support [%g, %g] (moving average); "
                         "widen vmin/vmax (agents.d4pg.builder.suggest_support)", 100 * self._clipped_ema,
                         *self._support)
