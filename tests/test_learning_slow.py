@@ -8,7 +8,8 @@ random policy scores 353 on average and at most 421 in 10 episodes (seed 0): bot
 * SDPG (soft target updates, tau = 0.001, the authors' value): 30,000 env steps, threshold 550. The slow soft target
   makes its values, and so its policy, improve more slowly than D4PG's at this budget: measured (launch/run.py with
   these settings, seed 0; evaluation means of 3 or 5 episodes) 395 at 15k steps, 563 at 20k, 643 at 30k, 685 at 40k, 982 at 50k. D4PG with the same tau = 0.001 reached only
-  435 at 15k, so the difference is the target update, not the critic.
+  435 at 15k, so the difference is the target update, not the critic. Raw outputs and commands:
+  benchmarks/results/cartpole_balance_single_seed/.
 """
 import pytest
 
