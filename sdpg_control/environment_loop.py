@@ -3,7 +3,6 @@ import time
 from typing import Optional
 
 import dm_env
-import numpy as np
 
 from sdpg_control import core, counting, loggers
 
@@ -82,6 +81,3 @@ class EnvironmentLoop:
       steps += results[-1]["episode_length"]
     return results
 
-
-def mean_return(results: list[dict]) -> float:
-  return float(np.mean([r["episode_return"] for r in results]))

@@ -82,3 +82,11 @@ def test_time_filter_and_dispatcher():
   assert len(rows) == 5
   printed = out.getvalue().strip().splitlines()
   assert printed == ["[Train] Step = 0", "[Train] Step = 2", "[Train] Step = 4"]
+
+
+def test_default_logger_writes_csv_and_prints(tmp_path, capsys):
+  logger = loggers.make_default_logger("eval", str(tmp_path), time_delta=0.0)
+  logger.write({"env_steps": 10, "return_mean": 1.5})
+  logger.close()
+  assert (tmp_path / "eval.csv").read_text().splitlines() == ["env_steps,return_mean", "10,1.5"]
+  assert "[Eval] Env Steps = 10 | Return Mean = 1.500" in capsys.readouterr().out
