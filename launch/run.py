@@ -32,7 +32,8 @@ flags.DEFINE_integer("min_replay_size", None, "Transitions before learning start
 flags.DEFINE_string("workdir", None, "Run folder (default: runs/<agent>_<task>_<risk>_seed<seed>_<time>).")
 flags.DEFINE_integer("checkpoint_every", 50_000, "Environment steps between checkpoints (at episode boundaries).")
 flags.DEFINE_integer("keep_checkpoints", 3, "How many checkpoints to keep.")
-flags.DEFINE_bool("resume", False, "Continue the run in --workdir from its latest checkpoint.")
+flags.DEFINE_bool("resume", False, "Continue the run in --workdir from its latest checkpoint, with its saved settings "
+                  "unless a flag is given again (e.g. a larger --num_steps).")
 flags.DEFINE_string("config", "", "Agent config overrides, e.g. batch_size=512,num_samples=101 or "
                     "critic_hidden_sizes=(64,64). Unknown fields and wrong types are rejected.")
 flags.DEFINE_integer("action_repeat", 1, "Control steps each action is held for.")
@@ -96,15 +97,20 @@ def resolve():
       fail(f"--{name} must be >= {low}, got {value}")
   if updates_per_step <= 0:
     fail(f"--updates_per_step must be > 0, got {updates_per_step}")
-  seed = FLAGS.seed if not saved or FLAGS["seed"].present else saved["experiment"]["seed"]
+
+  def flag(name):
+    """The flag's value; on --resume, the run's saved value unless the flag was given again."""
+    if saved and not FLAGS[name].present:
+      return saved["experiment"][name]
+    return FLAGS[name].value
+
   experiment = ExperimentConfig(
-      task=task, agent=agent, risk=str(measure), seed=seed, num_steps=FLAGS.num_steps, eval_every=FLAGS.eval_every,
-      eval_episodes=FLAGS.eval_episodes, updates_per_step=updates_per_step, min_replay_size=FLAGS.min_replay_size,
-      checkpoint_every=FLAGS.checkpoint_every, keep_checkpoints=FLAGS.keep_checkpoints,
-      learner_log_every=FLAGS.learner_log_every,
-      action_repeat=FLAGS.action_repeat if not saved or FLAGS["action_repeat"].present
-      else saved["experiment"]["action_repeat"],
-      time_limit=FLAGS.time_limit if not saved or FLAGS["time_limit"].present else saved["experiment"]["time_limit"])
+      task=task, agent=agent, risk=str(measure), seed=flag("seed"), num_steps=flag("num_steps"),
+      eval_every=flag("eval_every"), eval_episodes=flag("eval_episodes"), updates_per_step=updates_per_step,
+      min_replay_size=flag("min_replay_size"), checkpoint_every=flag("checkpoint_every"),
+      keep_checkpoints=flag("keep_checkpoints"), learner_log_every=flag("learner_log_every"),
+      action_repeat=flag("action_repeat"), time_limit=flag("time_limit"))
+  seed = experiment.seed
   workdir = FLAGS.workdir or os.path.join(
       "runs", f"{agent}_{task}_{measure}_seed{seed}_{time.strftime('%Y%m%d-%H%M%S')}")
   if not FLAGS.resume and os.path.exists(os.path.join(workdir, "config.json")):

@@ -53,6 +53,10 @@ def test_run_smoke_and_evaluate(agent, tmp_path):
   assert np.isfinite(report["critic"]["w1_predicted_vs_monte_carlo"])
   assert "predicted_wang-0.5" in report["critic"] and report["num_episodes"] == 3
   assert (out / "returns_histogram.png").exists() and (out / "critic_vs_monte_carlo.png").exists()
+  if agent == "d4pg":  # --resume alone keeps the run's saved settings (num_steps 300): nothing left to train
+    result = run("run.py", "--resume", f"--workdir={workdir}", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert json.loads((workdir / "eval_report.json").read_text())["env_steps"] == 300
 
 
 @pytest.mark.parametrize("args, message", [
