@@ -115,6 +115,10 @@ def test_stopped_and_resumed_run_equals_uninterrupted_run(agent, tmp_path):
   train_b = (tmp_path / "resumed" / "train.csv").read_text().splitlines()
   column = train_a[0].split(",").index("episode_return")
   assert [r.split(",")[column] for r in train_a] == [r.split(",")[column] for r in train_b]
+  # The evaluations (at 0, 100, 200 and the final one) are neither lost nor repeated across the stop.
+  eval_a = (tmp_path / "straight" / "eval.csv").read_text().splitlines()
+  eval_b = (tmp_path / "resumed" / "eval.csv").read_text().splitlines()
+  assert len(eval_a) == 1 + 4 and eval_a == eval_b
 
 
 def test_corrupt_checkpoint_gives_a_clear_error_and_keeps_the_previous_one(tmp_path):

@@ -210,18 +210,28 @@ class Experiment:
            "return_cvar_0.1": float(risk.RiskMeasure("cvar", 0.1).from_samples(returns))}
     return row, returns
 
+  def _evaluate(self, scheduled: bool) -> np.ndarray:
+    """Runs and logs an evaluation; a scheduled one moves the schedule on. Returns the episode returns."""
+    steps = self.counter.get("train_steps")
+    row, returns = self.evaluate(self.config.eval_episodes)
+    self._logs["eval"].write(row)
+    if self.progress:
+      self.progress.eval_return = row["return_mean"]
+    if scheduled:
+      self._next_eval = steps + self.config.eval_every
+    return returns
+
+  def _evaluate_if_due(self) -> None:
+    if self.counter.get("train_steps") >= self._next_eval:
+      self._evaluate(scheduled=True)
+
   def run(self) -> dict:
     """Trains until ``num_steps`` env steps, evaluating and checkpointing on schedule; returns the final report."""
     config = self.config
     total = config.num_steps
+    self._evaluate_if_due()  # at step 0
     while self.counter.get("train_steps") < total:
       steps = self.counter.get("train_steps")
-      if steps >= self._next_eval:
-        row, _ = self.evaluate(config.eval_episodes)
-        self._logs["eval"].write(row)
-        if self.progress:
-          self.progress.eval_return = row["return_mean"]
-        self._next_eval = steps + config.eval_every
       result = self.train_loop.run_episode(max_steps=total - steps)
       self._logs["train"].write({"env_steps": result["train_steps"], "episodes": result["train_episodes"],
                                  "learner_steps": self.counter.get("learner_steps"),
@@ -234,14 +244,17 @@ class Experiment:
       if self.progress:
         self.progress.train_return = result["episode_return"]
         self.progress.update(self.counter.get("train_steps"))
+      if self.counter.get("train_steps") >= total:
+        break  # the final evaluation and checkpoint follow
+      self._evaluate_if_due()  # before the checkpoint, so a resumed run never repeats an evaluation
       if self.counter.get("train_steps") - self._last_checkpoint >= config.checkpoint_every:
         self.save_checkpoint()
     if self.progress:
       self.progress.update(self.counter.get("train_steps"), force=True)
-    row, returns = self.evaluate(config.eval_episodes)
-    self._logs["eval"].write(row)
-    if self.counter.get("train_steps") != self._last_checkpoint or not self.checkpointer.latest():
-      self.save_checkpoint()
+    # The final evaluation counts as the scheduled one when one is due, so that extending the run later
+    # (--resume with a larger --num_steps) neither repeats nor skips an evaluation; then the final checkpoint.
+    returns = self._evaluate(scheduled=self.counter.get("train_steps") >= self._next_eval)
+    self.save_checkpoint()
     report = risk.episode_risk_report(returns, seed=config.seed)
     report.update({"env_steps": self.counter.get("train_steps"), "task": config.task, "agent": self.builder.name,
                    "risk": str(self.measure)})
