@@ -14,23 +14,23 @@ from sdpg_control import learners, types
 
 
 class TrainingState(NamedTuple):
+  """Parameters, target parameters, optimiser states and the update count (D4PG's update draws no randomness)."""
   policy_params: Any
   critic_params: Any
   target_policy_params: Any
   target_critic_params: Any
   policy_opt_state: Any
   critic_opt_state: Any
-  key: jnp.ndarray
   steps: jnp.ndarray
 
 
 def make_initial_state(networks: D4PGNetworks, config: D4PGConfig, key) -> TrainingState:
-  key_policy, key_critic, key = jax.random.split(key, 3)
+  key_policy, key_critic = jax.random.split(key)
   policy_params = networks.policy_init(key_policy)
   critic_params = networks.critic_init(key_critic)
   policy_opt, critic_opt = _optimisers(config)
   return TrainingState(policy_params, critic_params, policy_params, critic_params, policy_opt.init(policy_params),
-                       critic_opt.init(critic_params), key, jnp.zeros((), jnp.int32))
+                       critic_opt.init(critic_params), jnp.zeros((), jnp.int32))
 
 
 def _optimisers(config: D4PGConfig):
@@ -61,7 +61,7 @@ def make_update(networks: D4PGNetworks, config: D4PGConfig, risk_measure: RiskMe
           (policy_params, critic_params), (state.target_policy_params, state.target_critic_params), steps,
           config.target_update_period)
     new_state = TrainingState(policy_params, critic_params, target_policy, target_critic, policy_opt_state,
-                              critic_opt_state, state.key, steps)
+                              critic_opt_state, steps)
     metrics = {"critic_loss": critic_loss, "actor_loss": actor_loss, **critic_aux, **actor_aux,
                "critic_grad_norm": optax.tree.norm(critic_grads), "policy_grad_norm": optax.tree.norm(policy_grads)}
     return new_state, metrics

@@ -54,16 +54,15 @@ def make_losses(networks: D4PGNetworks, config: D4PGConfig, risk_measure: RiskMe
     return jnp.mean(losses), {"clipped_low": jnp.mean(low), "clipped_high": jnp.mean(high)}
 
   def q_risk(critic_params, o, a):
-    """The risk-measured value of one (o [O], a [A])."""
+    """The risk-measured value of one (o [O], a [A]), and its mean as the auxiliary output."""
     probs = jax.nn.softmax(networks.critic_apply(critic_params, o, a))
-    return risk_measure.from_categorical(probs, atoms)
+    return risk_measure.from_categorical(probs, atoms), jnp.sum(probs * atoms)
 
   def actor(policy_params, critic_params, o_tm1):
     a = networks.policy_apply(policy_params, o_tm1)
-    q, dqda = jax.vmap(jax.value_and_grad(q_risk, argnums=2), in_axes=(None, 0, 0))(critic_params, o_tm1, a)
+    (q, q_mean), dqda = jax.vmap(jax.value_and_grad(q_risk, argnums=2, has_aux=True), in_axes=(None, 0, 0))(
+        critic_params, o_tm1, a)
     losses = jax.vmap(dpg_loss, in_axes=(0, 0, None))(a, dqda, config.dqda_clipping)
-    probs = jax.nn.softmax(networks.critic_apply(critic_params, o_tm1, jax.lax.stop_gradient(a)))
-    q_mean = jnp.sum(probs * atoms, axis=-1)
     return jnp.mean(losses), {"q_risk": jnp.mean(q), "q_mean": jnp.mean(q_mean)}
 
   return D4PGLosses(critic=critic, actor=actor)

@@ -56,17 +56,12 @@ def quantile_huber_loss(z_tm1, z_target, huber_threshold: float = 1.0):
   return _quantile_huber_value_and_grad(z_tm1, z_target, huber_threshold)[0]
 
 
-def _qh_fwd(z_tm1, z_target, huber_threshold):
-  loss, grad = _quantile_huber_value_and_grad(z_tm1, z_target, huber_threshold)
-  return loss, grad
-
-
 def _qh_bwd(huber_threshold, grad, g):
   del huber_threshold
   return g[:, None] * grad, None
 
 
-quantile_huber_loss.defvjp(_qh_fwd, _qh_bwd)
+quantile_huber_loss.defvjp(_quantile_huber_value_and_grad, _qh_bwd)  # forward: (loss, grad as residual)
 
 
 def noise_is_sorted(config: SDPGConfig) -> bool:
