@@ -99,9 +99,15 @@ def main(argv):
     critic[f"monte_carlo_{measure}"] = float(measure.from_samples(mc))
   report.update({"task": task, "trained_on": exp["task"], "agent": saved["agent"], "risk": str(train_measure),
                  "checkpoint": path, "critic": critic})
+  if "risk_events" in episodes:
+    report["risk_events"] = evaluation.risk_event_report(episodes["risk_events"], episodes["lengths"])
   _write_json(os.path.join(out, "report.json"), report)
   _plots(out, episodes, values, weights, dist)
   print(risk.format_report(report))
+  if "risk_events" in report:
+    ev = report["risk_events"]
+    print(f"risky events: {ev['per_episode_mean']:.2f} +- {ev['per_episode_std']:.2f} per episode, "
+          f"{100 * ev['episodes_with_any']:.0f}% of episodes with any, {ev['per_step']:.4f} per step")
   print(f"critic at the initial states: W1(predicted, Monte-Carlo) = {critic['w1_predicted_vs_monte_carlo']:.3f}; "
         f"predicted mean {critic['predicted_mean']:.2f}, Monte-Carlo discounted mean "
         f"{critic['monte_carlo_discounted_mean']:.2f}")

@@ -67,7 +67,7 @@ def resolve():
       saved = json.load(f)
   task = FLAGS.task or saved["experiment"]["task"]
   try:
-    envs.get_task(task)
+    envs.make_environment(task, seed=0).close()  # parses the name and checks the modifiers' values
   except envs.UnknownTaskError as e:
     fail(str(e))
   try:

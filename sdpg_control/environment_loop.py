@@ -5,6 +5,7 @@ from typing import Optional
 import dm_env
 
 from sdpg_control import core, counting, loggers
+from sdpg_control.envs import events
 
 
 class EnvironmentLoop:
@@ -16,7 +17,8 @@ class EnvironmentLoop:
 
   Each episode's result (written to ``logger`` and returned) holds ``episode_return`` (the undiscounted sum of
   rewards), ``episode_length``, ``steps_per_second`` and the cumulative counts ``{label}_steps`` and
-  ``{label}_episodes``, plus the seconds spent in the environment, the actor and the updates.
+  ``{label}_episodes``, plus the seconds spent in the environment, the actor and the updates, and, for environments
+  that report risky events (``sdpg_control.envs.events``), ``risk_events``: how many the episode had.
   """
 
   def __init__(self, environment: dm_env.Environment, actor: core.Actor, counter: Optional[counting.Counter] = None,
@@ -68,6 +70,9 @@ class EnvironmentLoop:
         "update_seconds": update_time,
         "episode_seconds": elapsed,
     }
+    risk_events = events.episode_risk_events(self._environment)
+    if risk_events is not None:
+      result["risk_events"] = risk_events
     self._logger.write(result)
     return result
 

@@ -5,6 +5,7 @@ from typing import Callable, Optional
 import jax
 import numpy as np
 
+from sdpg_control.envs import events
 from sdpg_control.experiments.builder import ReturnDistribution
 
 
@@ -25,10 +26,11 @@ def wasserstein1(x, x_weights, y, y_weights) -> float:
 def run_episodes(environment, policy: Callable, params, num_episodes: int, discount: float, seed: int,
                  on_step: Optional[Callable] = None) -> dict:
   """Runs deterministic episodes; returns initial observations [E, O], first actions [E, A], undiscounted returns
-  [E] and discounted returns ``sum_t discount**t r_{t+1}`` [E]. ``on_step(timestep)`` sees every step."""
+  [E], discounted returns ``sum_t discount**t r_{t+1}`` [E], episode lengths [E] and, for environments that report
+  risky events (``sdpg_control.envs.events``), ``risk_events`` [E]. ``on_step(timestep)`` sees every step."""
   policy = jax.jit(policy)
   key = jax.random.PRNGKey(seed)
-  first_obs, first_actions, returns, discounted = [], [], [], []
+  first_obs, first_actions, returns, discounted, lengths, risk_events = [], [], [], [], [], []
   for _ in range(num_episodes):
     timestep = environment.reset()
     first_obs.append(np.asarray(timestep.observation))
@@ -47,8 +49,21 @@ def run_episodes(environment, policy: Callable, params, num_episodes: int, disco
       t += 1
     returns.append(total)
     discounted.append(disc)
-  return {"initial_observations": np.stack(first_obs), "initial_actions": np.stack(first_actions),
-          "returns": np.array(returns), "discounted_returns": np.array(discounted)}
+    lengths.append(t)
+    risk_events.append(events.episode_risk_events(environment))
+  result = {"initial_observations": np.stack(first_obs), "initial_actions": np.stack(first_actions),
+            "returns": np.array(returns), "discounted_returns": np.array(discounted), "lengths": np.array(lengths)}
+  if risk_events[0] is not None:
+    result["risk_events"] = np.array(risk_events)
+  return result
+
+
+def risk_event_report(risk_events: np.ndarray, lengths: np.ndarray) -> dict:
+  """Risky events per episode [E] summarised: mean and std per episode, share of episodes with any, rate per step."""
+  risk_events = np.asarray(risk_events, np.float64)
+  return {"per_episode_mean": float(risk_events.mean()), "per_episode_std": float(risk_events.std()),
+          "episodes_with_any": float(np.mean(risk_events > 0)),
+          "per_step": float(risk_events.sum() / max(1, int(np.sum(lengths)))), "episodes": int(risk_events.size)}
 
 
 def pooled_prediction(dist: ReturnDistribution) -> tuple[np.ndarray, np.ndarray]:

@@ -81,3 +81,5 @@ def _ensure_loaded() -> None:
   if not _LOADED:
     _LOADED = True
     _register_control_suite()
+    from sdpg_control.envs import risky  # the risky variants register themselves here
+    risky.register_all()

@@ -208,6 +208,8 @@ class Experiment:
            "episodes": len(returns), "return_mean": float(returns.mean()), "return_std": float(returns.std()),
            "return_min": float(returns.min()),
            "return_cvar_0.1": float(risk.RiskMeasure("cvar", 0.1).from_samples(returns))}
+    if "risk_events" in results[0]:
+      row["risk_events_mean"] = float(np.mean([r["risk_events"] for r in results]))
     return row, returns
 
   def _evaluate(self, scheduled: bool) -> np.ndarray:
@@ -215,6 +217,7 @@ class Experiment:
     steps = self.counter.get("train_steps")
     row, returns = self.evaluate(self.config.eval_episodes)
     self._logs["eval"].write(row)
+    self._last_eval_row = row
     if self.progress:
       self.progress.eval_return = row["return_mean"]
     if scheduled:
@@ -240,7 +243,8 @@ class Experiment:
                                  "steps_per_second": result["steps_per_second"],
                                  "env_seconds": result["env_seconds"], "actor_seconds": result["actor_seconds"],
                                  "update_seconds": result["update_seconds"],
-                                 "episode_seconds": result["episode_seconds"]})
+                                 "episode_seconds": result["episode_seconds"],
+                                 **({"risk_events": result["risk_events"]} if "risk_events" in result else {})})
       if self.progress:
         self.progress.train_return = result["episode_return"]
         self.progress.update(self.counter.get("train_steps"))
@@ -258,6 +262,8 @@ class Experiment:
     report = risk.episode_risk_report(returns, seed=config.seed)
     report.update({"env_steps": self.counter.get("train_steps"), "task": config.task, "agent": self.builder.name,
                    "risk": str(self.measure)})
+    if "risk_events_mean" in self._last_eval_row:
+      report["risk_events_per_episode"] = self._last_eval_row["risk_events_mean"]
     _write_json(os.path.join(self.workdir, "eval_report.json"), report)
     plot_learning_curve(os.path.join(self.workdir, "eval.csv"), os.path.join(self.workdir, "learning_curve.png"),
                         title=f"{self.builder.name} {config.task} {self.measure}")

@@ -1,0 +1,128 @@
+"""Risky task variants: Control Suite tasks whose return distribution has a real lower tail.
+
+Each variant is a dm_control ``Task`` subclass whose penalty is drawn from the task's own ``random`` (seeded by the
+environment seed, saved in checkpoints), and an event source (see ``events``) that counts the penalties it gave.
+Per-step rewards of the Control Suite lie in [0, 1]; the penalties below are sized against that.
+
+``point_mass_risky`` (after the risky navigation tasks of O-RAAC, Urpi et al. 2021):
+  the point mass of ``point_mass_easy`` starts at (-0.2, 0) (jitter U(-0.02, 0.02) on each axis, at rest); the target
+  is at (+0.2, 0). Reward: ``1 - d / 0.4`` clipped to [0, 1], where d is the mass-to-target distance (1 within the
+  target's radius 0.015). The band |x| <= 0.05, |y| <= 0.14 lies across the straight path: at every control step with
+  the mass inside it, the reward is replaced, with probability p = 0.01, by the penalty -50. The safe path goes
+  around the band through the gaps at |y| > 0.14 (the arena ends at |y| = 0.29) and is longer. Episodes: 10 s
+  (500 control steps of 0.02 s). Scripted policies (``benchmarks/risky_tasks_scripted.py``) show the trade-off: the
+  straight path has the higher mean return and the far lower CVaR-0.1, discounted or not.
+
+``cheetah_run_risky`` / ``walker_run_risky`` (after O-RAAC's Half-Cheetah):
+  the task's own reward, except that at every control step with the forward speed above ``v_max`` the reward is
+  replaced, with probability p = 0.05, by the penalty -5. ``v_max`` = 2 m/s for the cheetah (its reward is speed/10
+  below 10 m/s, so a step at 2 m/s earns 0.2), 2 m/s for the walker (reward 1 needs 8 m/s).
+"""
+import numpy as np
+from dm_control.rl import control
+from dm_control.suite import cheetah, point_mass, walker
+
+from sdpg_control.envs import events, registry
+
+
+class _Penalty(events.EventCounter):
+  """With probability ``prob`` replaces the reward of a risky step by ``penalty``; counts each replacement."""
+
+  prob: float
+  penalty: float
+
+  def _penalised(self, reward: float, risky: bool) -> float:
+    hit = bool(risky) and self.random.uniform() < self.prob
+    self._record_event(hit)
+    return self.penalty if hit else reward
+
+
+class RiskyPointMass(_Penalty, point_mass.PointMass):
+  """Point mass from (-0.2, 0) to a target at (0.2, 0) across a band where penalties strike (module docstring)."""
+
+  start = (-0.2, 0.0)
+  goal = (0.2, 0.0)
+  start_jitter = 0.02
+  band_half_width = 0.05   # |x| <= 0.05
+  band_half_height = 0.14  # |y| <= 0.14
+  reward_margin = 0.4
+
+  def __init__(self, prob: float = 0.01, penalty: float = -50.0, random=None):
+    self.prob, self.penalty = float(prob), float(penalty)
+    super().__init__(randomize_gains=False, random=random)
+
+  def initialize_episode(self, physics):
+    physics.named.model.geom_pos["target", :2] = self.goal
+    physics.named.data.qpos[["root_x", "root_y"]] = (
+        np.asarray(self.start) + self.random.uniform(-self.start_jitter, self.start_jitter, size=2))
+    physics.named.data.qvel[:] = 0.0
+    self._reset_events()
+    control.Task.initialize_episode(self, physics)  # skip PointMass's random start
+
+  def in_band(self, physics) -> bool:
+    x, y = physics.named.data.geom_xpos["pointmass", :2]
+    return abs(x) <= self.band_half_width and abs(y) <= self.band_half_height
+
+  def get_reward(self, physics):
+    distance = physics.mass_to_target_dist()
+    radius = physics.named.model.geom_size["target", 0]
+    reward = 1.0 if distance <= radius else float(np.clip(1.0 - distance / self.reward_margin, 0.0, 1.0))
+    return self._penalised(reward, self.in_band(physics))
+
+
+class RiskyCheetah(_Penalty, cheetah.Cheetah):
+  """``cheetah_run`` where steps faster than ``v_max`` may be penalised (module docstring)."""
+
+  def __init__(self, v_max: float = 2.0, prob: float = 0.05, penalty: float = -5.0, random=None):
+    self.v_max, self.prob, self.penalty = float(v_max), float(prob), float(penalty)
+    super().__init__(random=random)
+
+  def initialize_episode(self, physics):
+    self._reset_events()
+    super().initialize_episode(physics)
+
+  def get_reward(self, physics):
+    return self._penalised(super().get_reward(physics), physics.speed() > self.v_max)
+
+
+class RiskyWalker(_Penalty, walker.PlanarWalker):
+  """``walker_run`` where steps faster than ``v_max`` may be penalised (module docstring)."""
+
+  def __init__(self, v_max: float = 2.0, prob: float = 0.05, penalty: float = -5.0, random=None):
+    self.v_max, self.prob, self.penalty = float(v_max), float(prob), float(penalty)
+    super().__init__(move_speed=walker._RUN_SPEED, random=random)
+
+  def initialize_episode(self, physics):
+    self._reset_events()
+    super().initialize_episode(physics)
+
+  def get_reward(self, physics):
+    return self._penalised(super().get_reward(physics), physics.horizontal_velocity() > self.v_max)
+
+
+def _point_mass_risky(seed, task_kwargs):
+  physics = point_mass.Physics.from_xml_string(*point_mass.get_model_and_assets())
+  return control.Environment(physics, RiskyPointMass(random=seed), time_limit=task_kwargs.get("time_limit", 10.0))
+
+
+def _cheetah_run_risky(seed, task_kwargs):
+  physics = cheetah.Physics.from_xml_string(*cheetah.get_model_and_assets())
+  return control.Environment(physics, RiskyCheetah(random=seed), time_limit=task_kwargs.get("time_limit", 10.0))
+
+
+def _walker_run_risky(seed, task_kwargs):
+  physics = walker.Physics.from_xml_string(*walker.get_model_and_assets())
+  return control.Environment(physics, RiskyWalker(random=seed), time_limit=task_kwargs.get("time_limit", 25.0),
+                             control_timestep=walker._CONTROL_TIMESTEP)
+
+
+RISKY_TASKS = {
+    "point_mass_risky": (_point_mass_risky, "point mass crossing a penalty band (p=0.01, -50 per step) or going around it"),
+    "cheetah_run_risky": (_cheetah_run_risky, "cheetah_run; above 2 m/s the reward is -5 with p=0.05"),
+    "walker_run_risky": (_walker_run_risky, "walker_run; above 2 m/s the reward is -5 with p=0.05"),
+}
+
+
+def register_all() -> None:
+  for name, (factory, description) in RISKY_TASKS.items():
+    registry.register(name, factory, description)

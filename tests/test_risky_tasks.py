@@ -1,0 +1,231 @@
+"""Risky task variants and perturbations: the documented rules, their rates, seeding and event counts."""
+import numpy as np
+import pytest
+
+from sdpg_control import envs, environment_loop
+from sdpg_control.envs import perturbations, risky, state
+from sdpg_control.testing import fakes
+
+
+def _hold(env, physics_setter, steps):
+  """Steps ``env`` with zero actions, calling ``physics_setter(physics)`` before every step; returns the rewards."""
+  rewards = []
+  for _ in range(steps):
+    physics_setter(env.physics)
+    rewards.append(float(env.step(np.zeros(env.action_spec().shape, np.float32)).reward))
+  return np.array(rewards)
+
+
+def _binomial_tolerance(n, p, z=4.0):
+  """A 4-sigma band on the count of a Binomial(n, p): a fixed-seed test that still fails on a wrong rate."""
+  return z * np.sqrt(n * p * (1 - p))
+
+
+def test_point_mass_penalty_fires_at_the_documented_rate_inside_the_band_only():
+  env = envs.make_environment("point_mass_risky", seed=0, time_limit=100.0)  # 5000 control steps
+  task = env.task
+  env.reset()
+
+  def inside(physics):  # pin the mass at the band's centre, at rest
+    physics.named.data.qpos[["root_x", "root_y"]] = (0.0, 0.0)
+    physics.named.data.qvel[:] = 0.0
+
+  rewards = _hold(env, inside, 4000)
+  hits = int(np.sum(rewards == task.penalty))
+  # p = 0.01 over 4000 steps: 40 expected, sd sqrt(4000 * 0.01 * 0.99) = 6.3, so 40 +- 25.
+  assert abs(hits - 40) <= _binomial_tolerance(4000, 0.01)
+  assert envs.episode_risk_events(env) == hits
+  # Without a penalty, the reward at (0, 0) is 1 - 0.2 / 0.4 = 0.5 (distance 0.2 to the target at (0.2, 0)).
+  np.testing.assert_allclose(rewards[rewards != task.penalty], 0.5, atol=1e-6)
+
+  env.reset()
+  def outside(physics):  # above the band (|y| > 0.14), still at x = 0
+    physics.named.data.qpos[["root_x", "root_y"]] = (0.0, 0.2)
+    physics.named.data.qvel[:] = 0.0
+  rewards = _hold(env, outside, 2000)
+  assert envs.episode_risk_events(env) == 0 and np.all(rewards >= 0.0)
+
+
+def test_point_mass_start_target_and_reward_shape():
+  env = envs.make_environment("point_mass_risky", seed=3)
+  timestep = env.reset()
+  x, y = timestep.observation[:2]
+  assert -0.22 <= x <= -0.18 and -0.02 <= y <= 0.02           # start (-0.2, 0) +- 0.02
+  np.testing.assert_allclose(timestep.observation[2:], 0.0)   # at rest
+  np.testing.assert_allclose(env.physics.named.data.geom_xpos["target", :2], [0.2, 0.0])
+  # 10 s of 0.02 s control steps.
+  steps = 0
+  while not timestep.last():
+    timestep = env.step(np.zeros(2, np.float32))
+    steps += 1
+  assert steps == 500
+
+
+@pytest.mark.parametrize("task, speed_of, set_speed", [
+    ("cheetah_run_risky", lambda p: p.speed(), lambda p, v: p.named.data.qvel.__setitem__("rootx", v)),
+    ("walker_run_risky", lambda p: p.horizontal_velocity(),
+     lambda p, v: p.named.data.qvel.__setitem__("rootx", v)),
+])
+def test_locomotion_penalty_above_speed_threshold_only(task, speed_of, set_speed):
+  env = envs.make_environment(task, seed=0)
+  inner = env.task
+  env.reset()
+  # dm_control computes the reward after the physics step; the speed rule reads physics.speed() then. Drive the
+  # speed by setting the root's velocity before each step (it decays little over one control step).
+  fast = []
+  for _ in range(3000):
+    set_speed(env.physics, 6.0)
+    timestep = env.step(np.zeros(env.action_spec().shape, np.float32))
+    fast.append((float(timestep.reward), inner.risk_event, speed_of(env.physics) > inner.v_max))
+    if timestep.last():
+      env.reset()
+  risky_steps = [f for f in fast if f[2]]
+  hits = sum(f[1] for f in risky_steps)
+  n = len(risky_steps)
+  assert n > 2500  # the speed stayed above v_max = 2 m/s almost always
+  # p = 0.05: n * 0.05 expected (about 140 of 2900), 4 sigma about 47.
+  assert abs(hits - 0.05 * n) <= _binomial_tolerance(n, 0.05)
+  assert all(r == inner.penalty for r, hit, _ in fast if hit)
+  assert not any(hit for _, hit, is_risky in fast if not is_risky)
+
+  env.reset()
+  for _ in range(500):  # standing still: never above v_max
+    timestep = env.step(np.zeros(env.action_spec().shape, np.float32))
+    assert not inner.risk_event or speed_of(env.physics) > inner.v_max
+
+
+def test_risky_tasks_same_seed_same_penalties():
+  def penalties(seed):
+    env = envs.make_environment("point_mass_risky", seed=seed)
+    env.reset()
+    def inside(physics):
+      physics.named.data.qpos[["root_x", "root_y"]] = (0.0, 0.0)
+    return _hold(env, inside, 400)
+  np.testing.assert_array_equal(penalties(1), penalties(1))
+  assert not np.array_equal(penalties(1), penalties(2))
+
+
+def _rollout(task, seed, steps=150, action=0.3):
+  env = envs.make_environment(task, seed=seed)
+  timestep = env.reset()
+  obs = [timestep.observation]
+  for _ in range(steps):
+    timestep = env.step(np.full(env.action_spec().shape, action, np.float32))
+    obs.append(timestep.observation)
+  return np.stack(obs), env
+
+
+@pytest.mark.parametrize("modifier", ["+push:rate=5", "+action_noise:sigma=0.3"])
+def test_perturbations_change_the_trajectory_and_respect_seeding(modifier):
+  plain, _ = _rollout("walker_walk", 0)
+  perturbed, env = _rollout("walker_walk" + modifier, 0)
+  again, _ = _rollout("walker_walk" + modifier, 0)
+  other, _ = _rollout("walker_walk" + modifier, 1)
+  # The task's own start state depends on the seed, so compare seed 1 with the unperturbed seed-1 run too.
+  plain_other, _ = _rollout("walker_walk", 1)
+  assert not np.allclose(plain, perturbed)
+  np.testing.assert_array_equal(perturbed, again)
+  assert not np.allclose(other - plain_other, perturbed - plain)
+
+
+def test_push_counts_pushes_at_the_documented_rate_and_clears_the_force():
+  env = envs.make_environment("cheetah_run+push:rate=2:force=100:duration=0.05", seed=0)
+  push = [s for s in envs.events.event_sources(env) if isinstance(s, perturbations.PushPerturbation)][0]
+  assert push.force == 100.0 and push.push_steps == 5     # 0.05 s / 0.01 s
+  assert push.start_prob == pytest.approx(0.02)           # 2 per second * 0.01 s
+  env.reset()
+  starts, free_steps, applied = 0, 0, []
+  for _ in range(1000):
+    free = push._remaining == 0
+    env.step(np.zeros(6, np.float32))
+    free_steps += free
+    starts += push.risk_event
+    applied.append(np.linalg.norm(env.physics.data.xfrc_applied[1, :3]))
+  assert starts == envs.episode_risk_events(env)
+  # A push can only start on a free step: starts ~ Binomial(free_steps, 0.02).
+  assert abs(starts - 0.02 * free_steps) <= _binomial_tolerance(free_steps, 0.02)
+  assert set(np.round(applied, 6)) <= {0.0, 100.0}
+  env.reset()
+  assert np.all(env.physics.data.xfrc_applied == 0.0) and envs.episode_risk_events(env) == 0
+
+
+def test_push_default_force_is_the_robot_weight():
+  env = envs.make_environment("walker_walk+push", seed=0)
+  push = envs.events.event_sources(env)[0]
+  # walker: the subtree of its torso (body 1) is the whole robot, 28.54 kg; weight = 28.54 * 9.81 = 280 N.
+  assert push.force == pytest.approx(env.physics.model.body_subtreemass[1] * 9.81)
+  assert push.force == pytest.approx(280.0, abs=1.0)
+
+
+def test_action_noise_is_clipped_gaussian_in_canonical_units():
+  class Recorder(fakes.FakeEnvironment):
+    def __init__(self):
+      super().__init__(act_dim=2, episode_length=100_000)
+      self.actions = []
+    def step(self, action):
+      self.actions.append(np.array(action))
+      return super().step(action)
+  inner = Recorder()
+  env = perturbations.ActionNoise(inner, seed=0, sigma=0.2)
+  env.reset()
+  for _ in range(20_000):
+    env.step(np.array([0.0, 0.95], np.float32))
+  actions = np.stack(inner.actions)
+  # Around 0: N(0, 0.2^2), so the std is 0.2 (+- 0.005 at 20k draws). Near the bound 1: clipped, never above 1.
+  assert abs(actions[:, 0].std() - 0.2) < 0.005 and abs(actions[:, 0].mean()) < 0.005
+  assert actions[:, 1].max() <= 1.0 and np.mean(actions[:, 1] == 1.0) > 0.3  # P(0.95 + 0.2 eps > 1) = 0.40
+
+
+@pytest.mark.parametrize("bad, message", [
+    ("walker_walk+psh", "unknown modifier '+psh'"),
+    ("walker_walk+push:forse=3", "takes force=<number>"),
+    ("walker_walk+push:force=abc", "must be a number, got 'abc'"),
+    ("walker_walk+push:rate=1000", "must lie in [0, 1]"),
+    ("walker_walk+action_noise:sigma=-1", "sigma must be a finite number >= 0"),
+    ("walker_wlak+push", "walker_walk"),
+])
+def test_bad_task_names_and_modifiers_are_named(bad, message):
+  with pytest.raises(envs.UnknownTaskError) as info:
+    envs.make_environment(bad)
+  assert message in str(info.value)
+
+
+def test_environment_state_restores_wrapper_and_task_random_states():
+  def episode(env):
+    timestep, obs = env.reset(), []
+    for _ in range(100):
+      timestep = env.step(np.full(6, 0.2, np.float32))
+      obs.append(timestep.observation)
+    return np.stack(obs), envs.episode_risk_events(env)
+  env = envs.make_environment("cheetah_run_risky+push:rate=20+action_noise", seed=4)
+  episode(env)
+  saved = state.get_random_state(env)
+  assert set(saved) == {"task", "wrappers"} and len(saved["wrappers"]) == 2
+  first = episode(env)
+  fresh = envs.make_environment("cheetah_run_risky+push:rate=20+action_noise", seed=4)
+  state.set_random_state(fresh, saved)
+  second = episode(fresh)
+  np.testing.assert_array_equal(first[0], second[0])
+  assert first[1] == second[1]
+  with pytest.raises(ValueError, match="wrapper random states"):
+    state.set_random_state(envs.make_environment("cheetah_run_risky", seed=4), saved)
+
+
+def test_loop_reports_risk_events_for_risky_tasks_only():
+  class ZeroActor:
+    def observe_first(self, timestep): pass
+    def observe(self, action, timestep): pass
+    def update(self): pass
+    def __init__(self, dim): self.dim = dim
+    def select_action(self, observation): return np.zeros(self.dim, np.float32)
+  env = envs.make_environment("walker_walk+push:rate=10", seed=0, time_limit=2.0)
+  result = environment_loop.EnvironmentLoop(env, ZeroActor(6), should_update=False).run_episode()
+  assert result["risk_events"] == envs.episode_risk_events(env) and result["risk_events"] > 0
+  plain = environment_loop.EnvironmentLoop(envs.make_environment("walker_walk", seed=0, time_limit=1.0), ZeroActor(6),
+                                           should_update=False).run_episode()
+  assert "risk_events" not in plain
+
+
+def test_risky_tasks_are_in_the_registry_with_descriptions():
+  for name in risky.RISKY_TASKS:
+    assert name in envs.all_tasks() and envs.get_task(name).description
