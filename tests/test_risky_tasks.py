@@ -35,12 +35,12 @@ def test_point_mass_penalty_fires_at_the_documented_rate_inside_the_band_only():
   # p = 0.01 over 4000 steps: 40 expected, sd sqrt(4000 * 0.01 * 0.99) = 6.3, so 40 +- 25.
   assert abs(hits - 40) <= _binomial_tolerance(4000, 0.01)
   assert envs.episode_risk_events(env) == hits
-  # Without a penalty, the reward at (0, 0) is 1 - 0.2 / 0.4 = 0.5 (distance 0.2 to the target at (0.2, 0)).
+  # Without a penalty, the reward at x = 0 is (0 + 0.25) / 0.5 = 0.5.
   np.testing.assert_allclose(rewards[rewards != task.penalty], 0.5, atol=1e-6)
 
   env.reset()
-  def outside(physics):  # above the band (|y| > 0.14), still at x = 0
-    physics.named.data.qpos[["root_x", "root_y"]] = (0.0, 0.2)
+  def outside(physics):  # in the gap above the band (|y| > 0.24), still at x = 0
+    physics.named.data.qpos[["root_x", "root_y"]] = (0.0, 0.27)
     physics.named.data.qvel[:] = 0.0
   rewards = _hold(env, outside, 2000)
   assert envs.episode_risk_events(env) == 0 and np.all(rewards >= 0.0)
@@ -50,9 +50,14 @@ def test_point_mass_start_target_and_reward_shape():
   env = envs.make_environment("point_mass_risky", seed=3)
   timestep = env.reset()
   x, y = timestep.observation[:2]
-  assert -0.22 <= x <= -0.18 and -0.02 <= y <= 0.02           # start (-0.2, 0) +- 0.02
+  assert -0.27 <= x <= -0.23 and -0.02 <= y <= 0.02           # start (-0.25, 0) +- 0.02
   np.testing.assert_allclose(timestep.observation[2:], 0.0)   # at rest
-  np.testing.assert_allclose(env.physics.named.data.geom_xpos["target", :2], [0.2, 0.0])
+  # r = clip((x + 0.25) / 0.5, 0, 1): 0.25 at x = -0.125, 1 at the right wall (x = 0.29 is past 0.25).
+  task = env.task
+  for x, expected in [(-0.125, 0.25), (0.29, 1.0), (-0.29, 0.0)]:
+    env.physics.named.data.qpos[["root_x", "root_y"]] = (x, 0.27)
+    env.physics.forward()
+    assert task.get_reward(env.physics) == pytest.approx(expected, abs=1e-6)
   # 10 s of 0.02 s control steps.
   steps = 0
   while not timestep.last():

@@ -5,13 +5,14 @@ environment seed, saved in checkpoints), and an event source (see ``events``) th
 Per-step rewards of the Control Suite lie in [0, 1]; the penalties below are sized against that.
 
 ``point_mass_risky`` (after the risky navigation tasks of O-RAAC, Urpi et al. 2021):
-  the point mass of ``point_mass_easy`` starts at (-0.2, 0) (jitter U(-0.02, 0.02) on each axis, at rest); the target
-  is at (+0.2, 0). Reward: ``1 - d / 0.4`` clipped to [0, 1], where d is the mass-to-target distance (1 within the
-  target's radius 0.015). The band |x| <= 0.05, |y| <= 0.14 lies across the straight path: at every control step with
-  the mass inside it, the reward is replaced, with probability p = 0.01, by the penalty -50. The safe path goes
-  around the band through the gaps at |y| > 0.14 (the arena ends at |y| = 0.29) and is longer. Episodes: 10 s
-  (500 control steps of 0.02 s). Scripted policies (``benchmarks/risky_tasks_scripted.py``) show the trade-off: the
-  straight path has the higher mean return and the far lower CVaR-0.1, discounted or not.
+  the point mass of ``point_mass_easy`` starts at (-0.25, 0) (jitter U(-0.02, 0.02) on each axis, at rest) and is
+  rewarded for reaching the right side of the arena: ``r = clip((x + 0.25) / 0.5, 0, 1)`` (1 from x = 0.25; the wall
+  is at 0.29). The band |x| <= 0.05, |y| <= 0.24 lies across the way: at every control step with the mass inside it,
+  the reward is replaced, with probability p = 0.01, by the penalty -50. The safe way goes through the gaps at
+  0.24 < |y| <= 0.29 along the walls, which costs time: each actuator moves the mass at most 0.1 m/s, so the mass
+  must hold back its x-motion until it has climbed 0.24 m. Episodes: 10 s (500 control steps of 0.02 s). Scripted
+  policies (``benchmarks/risky_tasks_scripted.py``) show the trade-off: full speed diagonally (through the band's
+  upper part) has the higher mean return, the way around the band the higher CVaR-0.1.
 
 ``cheetah_run_risky`` / ``walker_run_risky`` (after O-RAAC's Half-Cheetah):
   the task's own reward, except that at every control step with the forward speed above ``v_max`` the reward is
@@ -38,35 +39,35 @@ class _Penalty(events.EventCounter):
 
 
 class RiskyPointMass(_Penalty, point_mass.PointMass):
-  """Point mass from (-0.2, 0) to a target at (0.2, 0) across a band where penalties strike (module docstring)."""
+  """Point mass rewarded for reaching the right side, across a band where penalties strike (module docstring)."""
 
-  start = (-0.2, 0.0)
-  goal = (0.2, 0.0)
+  start = (-0.25, 0.0)
   start_jitter = 0.02
+  goal_x = 0.25
   band_half_width = 0.05   # |x| <= 0.05
-  band_half_height = 0.14  # |y| <= 0.14
-  reward_margin = 0.4
+  band_half_height = 0.24  # |y| <= 0.24
 
   def __init__(self, prob: float = 0.01, penalty: float = -50.0, random=None):
     self.prob, self.penalty = float(prob), float(penalty)
     super().__init__(randomize_gains=False, random=random)
 
   def initialize_episode(self, physics):
-    physics.named.model.geom_pos["target", :2] = self.goal
     physics.named.data.qpos[["root_x", "root_y"]] = (
         np.asarray(self.start) + self.random.uniform(-self.start_jitter, self.start_jitter, size=2))
     physics.named.data.qvel[:] = 0.0
     self._reset_events()
     control.Task.initialize_episode(self, physics)  # skip PointMass's random start
 
+  def position(self, physics) -> np.ndarray:
+    return physics.named.data.geom_xpos["pointmass", :2].copy()
+
   def in_band(self, physics) -> bool:
-    x, y = physics.named.data.geom_xpos["pointmass", :2]
+    x, y = self.position(physics)
     return abs(x) <= self.band_half_width and abs(y) <= self.band_half_height
 
   def get_reward(self, physics):
-    distance = physics.mass_to_target_dist()
-    radius = physics.named.model.geom_size["target", 0]
-    reward = 1.0 if distance <= radius else float(np.clip(1.0 - distance / self.reward_margin, 0.0, 1.0))
+    x = self.position(physics)[0]
+    reward = float(np.clip((x - self.start[0]) / (self.goal_x - self.start[0]), 0.0, 1.0))
     return self._penalised(reward, self.in_band(physics))
 
 
