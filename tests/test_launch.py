@@ -67,6 +67,8 @@ def test_run_smoke_and_evaluate(agent, tmp_path):
     (["--task=walker_walk", "--config=num_samples=1.5"], "takes an int"),
     (["--task=walker_walk", "--updates_per_step=1", "--samples_per_insert=32"], "not both"),
     (["--resume", "--workdir=nowhere"], "holds no run"),
+    (["--task=walker_walk+psh"], "unknown modifier '+psh'"),
+    (["--task=walker_walk+push:rate=1000"], "must lie in [0, 1]"),
 ])
 def test_bad_flags_fail_before_creating_anything(args, message, tmp_path):
   result = run("run.py", *args, cwd=tmp_path)
@@ -88,8 +90,8 @@ def test_workdir_with_another_run_needs_resume(tmp_path):
   assert os.listdir(tmp_path / "run") == ["config.json"]
 
 
-def _experiment(workdir, num_steps, agent="sdpg"):
-  config = ExperimentConfig(task="cartpole_balance", agent=agent, risk="cvar0.5", seed=1, num_steps=num_steps,
+def _experiment(workdir, num_steps, agent="sdpg", task="cartpole_balance"):
+  config = ExperimentConfig(task=task, agent=agent, risk="cvar0.5", seed=1, num_steps=num_steps,
                             eval_every=100, eval_episodes=1, min_replay_size=40, checkpoint_every=100,
                             time_limit=1.0, learner_log_every=10)
   agent_config = (SDPGConfig(batch_size=16, num_samples=5, critic_hidden_sizes=(16, 16), policy_hidden_sizes=(16,))
@@ -98,13 +100,15 @@ def _experiment(workdir, num_steps, agent="sdpg"):
   return Experiment(config, agents.make_builder(agent, agent_config), str(workdir), progress=False)
 
 
-@pytest.mark.parametrize("agent", ["sdpg", "d4pg"])
-def test_stopped_and_resumed_run_equals_uninterrupted_run(agent, tmp_path):
-  straight = _experiment(tmp_path / "straight", 300, agent)
+@pytest.mark.parametrize("agent, task", [("sdpg", "cartpole_balance"), ("d4pg", "cartpole_balance"),
+                                         ("sdpg", "point_mass_risky+push:rate=5+action_noise")])
+def test_stopped_and_resumed_run_equals_uninterrupted_run(agent, task, tmp_path):
+  # The risky task with both modifiers checks that the task's and the wrappers' random states resume too.
+  straight = _experiment(tmp_path / "straight", 300, agent, task)
   straight.run()
-  first = _experiment(tmp_path / "resumed", 200, agent)  # stops at a checkpoint (an episode boundary: 100 steps)
+  first = _experiment(tmp_path / "resumed", 200, agent, task)  # stops at a checkpoint (an episode boundary)
   first.run()
-  second = _experiment(tmp_path / "resumed", 300, agent)
+  second = _experiment(tmp_path / "resumed", 300, agent, task)
   second.restore()
   assert second.counter.get("train_steps") == 200
   second.run()
@@ -113,8 +117,11 @@ def test_stopped_and_resumed_run_equals_uninterrupted_run(agent, tmp_path):
   assert straight.counter.get_counts() == second.counter.get_counts()
   train_a = (tmp_path / "straight" / "train.csv").read_text().splitlines()
   train_b = (tmp_path / "resumed" / "train.csv").read_text().splitlines()
-  column = train_a[0].split(",").index("episode_return")
-  assert [r.split(",")[column] for r in train_a] == [r.split(",")[column] for r in train_b]
+  columns = [train_a[0].split(",").index(name) for name in ("episode_return", "risk_events")
+             if name in train_a[0].split(",")]
+  assert len(columns) == (2 if "risky" in task else 1)
+  for column in columns:
+    assert [r.split(",")[column] for r in train_a] == [r.split(",")[column] for r in train_b]
   # The evaluations (at 0, 100, 200 and the final one) are neither lost nor repeated across the stop.
   eval_a = (tmp_path / "straight" / "eval.csv").read_text().splitlines()
   eval_b = (tmp_path / "resumed" / "eval.csv").read_text().splitlines()
@@ -173,3 +180,20 @@ def test_kill_dash_nine_then_resume(tmp_path):
   assert f"resumed from" in result.stderr and f"at {latest} env steps" in result.stderr
   report = json.loads((workdir / "eval_report.json").read_text())
   assert report["env_steps"] == latest + 200
+
+
+def test_risky_task_run_and_evaluate_report_risk_events(tmp_path):
+  workdir = tmp_path / "run"
+  result = run("run.py", "--task=point_mass_risky+push:rate=5", f"--config={TINY['sdpg']}", f"--workdir={workdir}",
+               "--time_limit=1", "--num_steps=200", "--eval_every=100", "--eval_episodes=2", "--min_replay_size=50",
+               cwd=tmp_path)
+  assert result.returncode == 0, result.stderr[-3000:]
+  assert "risk_events" in (workdir / "train.csv").read_text().splitlines()[0].split(",")
+  assert "risk_events_mean" in (workdir / "eval.csv").read_text().splitlines()[0].split(",")
+  assert "risk_events_per_episode" in json.loads((workdir / "eval_report.json").read_text())
+  result = run("evaluate.py", f"--workdir={workdir}", "--episodes=4", "--critic_samples=20", cwd=tmp_path)
+  assert result.returncode == 0, result.stderr[-3000:]
+  events = json.loads((workdir / "evaluation" / "report.json").read_text())["risk_events"]
+  # 5 pushes per second over 1 s episodes: about 5 per episode (a push lasts 0.1 s = 5 steps and blocks new ones).
+  assert events["episodes"] == 4 and events["per_episode_mean"] > 1 and 0 < events["per_step"] < 1
+  assert "risky events:" in result.stdout
