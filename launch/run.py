@@ -8,6 +8,7 @@ Every bad flag (unknown task, agent, risk spec or config field; a workdir that h
 before anything is created, with a message on stderr and exit code 2.
 """
 import dataclasses
+import functools
 import json
 import os
 import sys
@@ -40,6 +41,12 @@ flags.DEFINE_integer("action_repeat", 1, "Control steps each action is held for.
 flags.DEFINE_float("time_limit", None, "Episode length in seconds (default: the task's own).")
 flags.DEFINE_integer("learner_log_every", 1000, "Learner updates between rows of learner.csv.")
 flags.DEFINE_bool("list_tasks", False, "Print every task name and exit.")
+flags.DEFINE_integer("num_actors", 0, "Acting processes on Ray (0: act in this process). Each has its own environment "
+                     "and seed and sends transitions to this process, which learns (needs .[distributed]).")
+flags.DEFINE_integer("actor_chunk_size", 50, "With --num_actors: env steps per chunk of transitions sent to the learner.")
+flags.DEFINE_integer("actor_refresh_every", 1000, "With --num_actors: env steps between policy parameter refreshes "
+                     "of each actor.")
+flags.DEFINE_string("ray_address", None, "With --num_actors: a Ray cluster address (default: a local Ray).")
 
 
 def fail(message: str) -> None:
@@ -48,7 +55,7 @@ def fail(message: str) -> None:
 
 
 def resolve():
-  """Validates every flag before anything is created; returns (experiment config, builder, workdir)."""
+  """Validates every flag before anything is created; returns (experiment config, builder factory, workdir)."""
   import risk
   import agents
   from sdpg_control import envs
@@ -92,7 +99,9 @@ def resolve():
   for name, value, low in (("num_steps", FLAGS.num_steps, 1), ("eval_every", FLAGS.eval_every, 1),
                            ("eval_episodes", FLAGS.eval_episodes, 1), ("checkpoint_every", FLAGS.checkpoint_every, 1),
                            ("keep_checkpoints", FLAGS.keep_checkpoints, 1), ("action_repeat", FLAGS.action_repeat, 1),
-                           ("learner_log_every", FLAGS.learner_log_every, 1)):
+                           ("learner_log_every", FLAGS.learner_log_every, 1), ("num_actors", FLAGS.num_actors, 0),
+                           ("actor_chunk_size", FLAGS.actor_chunk_size, 1),
+                           ("actor_refresh_every", FLAGS.actor_refresh_every, 1)):
     if value < low:
       fail(f"--{name} must be >= {low}, got {value}")
   if updates_per_step <= 0:
@@ -115,7 +124,12 @@ def resolve():
       "runs", f"{agent}_{task}_{measure}_seed{seed}_{time.strftime('%Y%m%d-%H%M%S')}")
   if not FLAGS.resume and os.path.exists(os.path.join(workdir, "config.json")):
     fail(f"{workdir!r} already holds a run; pass --resume to continue it, or choose another --workdir")
-  return experiment, agents.make_builder(agent, agent_config), workdir
+  if FLAGS.num_actors > 0:
+    try:
+      import ray  # noqa: F401
+    except ImportError:
+      fail("--num_actors needs Ray: pip install -e .[distributed]")
+  return experiment, functools.partial(agents.make_builder, agent, agent_config), workdir
 
 
 def _tuples(d: dict) -> dict:
@@ -129,12 +143,20 @@ def main(argv):
     from sdpg_control import envs
     print("\n".join(envs.all_tasks()))
     return
-  experiment_config, builder, workdir = resolve()
+  experiment_config, builder_factory, workdir = resolve()
   from sdpg_control import checkpointing
   from sdpg_control.experiments import Experiment
   import risk
 
-  experiment = Experiment(experiment_config, builder, workdir)
+  if FLAGS.num_actors > 0:
+    import ray
+    from sdpg_control.experiments.distributed import DistributedExperiment
+    if FLAGS.ray_address:
+      ray.init(address=FLAGS.ray_address, include_dashboard=False, log_to_driver=False, logging_level="ERROR")
+    experiment = DistributedExperiment(experiment_config, builder_factory, workdir, FLAGS.num_actors,
+                                       FLAGS.actor_chunk_size, FLAGS.actor_refresh_every)
+  else:
+    experiment = Experiment(experiment_config, builder_factory(), workdir)
   if FLAGS.resume:
     try:
       path = experiment.restore()

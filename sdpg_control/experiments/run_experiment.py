@@ -253,6 +253,11 @@ class Experiment:
       self._evaluate_if_due()  # before the checkpoint, so a resumed run never repeats an evaluation
       if self.counter.get("train_steps") - self._last_checkpoint >= config.checkpoint_every:
         self.save_checkpoint()
+    return self._finish()
+
+  def _finish(self) -> dict:
+    """The final evaluation and checkpoint, the report and the curve; closes the logs."""
+    config = self.config
     if self.progress:
       self.progress.update(self.counter.get("train_steps"), force=True)
     # The final evaluation counts as the scheduled one when one is due, so that extending the run later

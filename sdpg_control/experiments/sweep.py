@@ -1,0 +1,215 @@
+"""Experiment sweeps on Ray: a grid of ordinary training runs, one Ray task (one CPU) each, resumable, summarised.
+
+Each trial is a normal run folder (``config.json``, CSVs, checkpoints, ``eval_report.json``) at
+``<sweep_dir>/<task>/<agent>_<risk>_seed<seed>``, trained in-process by a Ray worker with
+:class:`~sdpg_control.experiments.run_experiment.Experiment`. Re-running a sweep:
+
+- a trial whose ``eval_report.json`` reached ``num_steps`` is *skipped* (not even sent to Ray);
+- a trial with checkpoints is *resumed* from its latest one (so a larger ``num_steps`` extends it);
+- a trial with neither (it died before its first checkpoint) is started again from scratch.
+
+A trial that raises is reported (``failed``, with its error) and the others go on. ``summarise`` reads the finished
+trials' reports into a table (mean and std over seeds of the final evaluation's mean return and CVaR-0.1, per task x
+agent x risk) and a plot of the learning curves with a band over seeds.
+
+Ray is an optional dependency (``pip install .[distributed]``); it is imported only when a sweep runs.
+"""
+import csv
+import dataclasses
+import json
+import os
+import shutil
+import time
+from typing import Callable, Optional, Sequence
+
+import numpy as np
+
+from sdpg_control.experiments.builder import AgentBuilder
+from sdpg_control.experiments.config import ExperimentConfig
+
+# One XLA thread per trial: a trial is given one CPU, and XLA's default thread pool would use every core.
+SINGLE_THREAD_ENV = {"XLA_FLAGS": "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1",
+                     "MUJOCO_GL": "disable", "JAX_PLATFORMS": "cpu"}
+
+
+@dataclasses.dataclass(frozen=True)
+class Trial:
+  """One run of a sweep. ``builder_factory`` must pickle (e.g. ``functools.partial(agents.make_builder, ...)``)."""
+  experiment: ExperimentConfig
+  builder_factory: Callable[[], AgentBuilder]
+  workdir: str
+
+  @property
+  def name(self) -> str:
+    e = self.experiment
+    return f"{e.task}/{e.agent}_{e.risk}_seed{e.seed}"
+
+
+def trial_dir(sweep_dir: str, experiment: ExperimentConfig) -> str:
+  return os.path.join(sweep_dir, experiment.task, f"{experiment.agent}_{experiment.risk}_seed{experiment.seed}")
+
+
+def _finished_steps(workdir: str) -> int:
+  path = os.path.join(workdir, "eval_report.json")
+  if not os.path.exists(path):
+    return -1
+  with open(path) as f:
+    return int(json.load(f)["env_steps"])
+
+
+def _has_checkpoint(workdir: str) -> bool:
+  directory = os.path.join(workdir, "checkpoints")
+  return os.path.isdir(directory) and any(n.endswith(".npz") for n in os.listdir(directory))
+
+
+def trial_state(trial: Trial) -> str:
+  """"finished", "interrupted" (has checkpoints, not finished) or "new"."""
+  if _finished_steps(trial.workdir) >= trial.experiment.num_steps:
+    return "finished"
+  return "interrupted" if _has_checkpoint(trial.workdir) else "new"
+
+
+def run_trial(trial: Trial) -> dict:
+  """Trains one trial to its ``num_steps`` (resuming if it has checkpoints); returns its final report."""
+  for key, value in SINGLE_THREAD_ENV.items():  # read when XLA's backend starts, which happens below
+    os.environ.setdefault(key, value)
+  from sdpg_control.experiments.run_experiment import Experiment
+  state = trial_state(trial)
+  if state == "finished":
+    return {"status": "skipped", "env_steps": _finished_steps(trial.workdir)}
+  if state == "new" and os.path.exists(trial.workdir):
+    shutil.rmtree(trial.workdir)  # it died before its first checkpoint: nothing to resume from
+  experiment = Experiment(trial.experiment, trial.builder_factory(), trial.workdir, progress=False)
+  if state == "interrupted":
+    experiment.restore()
+  experiment.write_config()
+  start = time.monotonic()
+  report = experiment.run()
+  return {"status": "resumed" if state == "interrupted" else "trained", "env_steps": report["env_steps"],
+          "seconds": time.monotonic() - start, "return_mean": report["stats"]["mean"]["value"]}
+
+
+def run_sweep(trials: Sequence[Trial], address: Optional[str] = None, num_cpus: Optional[int] = None,
+              log: Callable[[str], None] = print) -> dict:
+  """Runs every unfinished trial as a Ray task with one CPU; returns {trial name: result} (status, error, ...)."""
+  import ray
+  results = {}
+  todo = []
+  for trial in trials:
+    if trial_state(trial) == "finished":
+      results[trial.name] = {"status": "skipped", "env_steps": _finished_steps(trial.workdir)}
+      log(f"skip {trial.name} (finished)")
+    else:
+      todo.append(trial)
+  if not todo:
+    return results
+  if not ray.is_initialized():
+    kwargs = {"address": address} if address else {"num_cpus": num_cpus}
+    ray.init(include_dashboard=False, log_to_driver=False, logging_level="ERROR", **kwargs)
+  remote = ray.remote(num_cpus=1, max_retries=0)(run_trial)
+  pending = {}
+  for trial in todo:
+    log(f"start {trial.name} ({trial_state(trial)})")
+    pending[remote.remote(trial)] = trial
+  while pending:
+    ready, _ = ray.wait(list(pending), num_returns=1)
+    trial = pending.pop(ready[0])
+    try:
+      results[trial.name] = ray.get(ready[0])
+      log(f"done {trial.name}: {results[trial.name]}")
+    except Exception as e:  # a failed trial is reported; the others go on
+      message = str(e).strip().splitlines()[-1] if str(e).strip() else type(e).__name__
+      results[trial.name] = {"status": "failed", "error": message}
+      log(f"FAILED {trial.name}: {message}")
+  return results
+
+
+METRICS = (("return_mean", "mean"), ("return_cvar_0.1", "cvar_0.1"))
+
+
+def summarise(trials: Sequence[Trial], out_dir: str) -> list[dict]:
+  """Writes summary.csv, summary.md and learning_curves.png for the finished trials; returns the summary rows."""
+  groups: dict = {}
+  for trial in trials:
+    if _finished_steps(trial.workdir) < 0:
+      continue
+    e = trial.experiment
+    groups.setdefault((e.task, e.agent, e.risk), []).append(trial)
+  rows = []
+  for (task, agent, risk_spec), members in groups.items():
+    row = {"task": task, "agent": agent, "risk": risk_spec, "seeds": len(members),
+           "env_steps": min(_finished_steps(t.workdir) for t in members)}
+    for name, key in METRICS:
+      values = []
+      for t in members:
+        with open(os.path.join(t.workdir, "eval_report.json")) as f:
+          values.append(json.load(f)["stats"][key]["value"])
+      values = np.array(values, np.float64)
+      row[f"{name}_mean"] = float(values.mean())
+      row[f"{name}_std"] = float(values.std(ddof=1)) if len(values) > 1 else 0.0
+    rows.append(row)
+  if not rows:
+    return rows
+  os.makedirs(out_dir, exist_ok=True)
+  _atomic_write(os.path.join(out_dir, "summary.csv"), _csv_text(rows))
+  lines = ["| task | agent | risk | seeds | env steps | final eval return | CVaR-0.1 |", "|---|---|---|---|---|---|---|"]
+  for r in rows:
+    lines.append(f"| {r['task']} | {r['agent']} | {r['risk']} | {r['seeds']} | {r['env_steps']} | "
+                 f"{r['return_mean_mean']:.1f} ± {r['return_mean_std']:.1f} | "
+                 f"{r['return_cvar_0.1_mean']:.1f} ± {r['return_cvar_0.1_std']:.1f} |")
+  _atomic_write(os.path.join(out_dir, "summary.md"), "\n".join(lines) + "\n")
+  plot_curves(groups, os.path.join(out_dir, "learning_curves.png"))
+  return rows
+
+
+def read_curve(workdir: str) -> tuple[np.ndarray, np.ndarray]:
+  """(env steps [K], evaluation mean return [K]) from a run's eval.csv."""
+  with open(os.path.join(workdir, "eval.csv"), newline="") as f:
+    rows = list(csv.DictReader(f))
+  return (np.array([float(r["env_steps"]) for r in rows]), np.array([float(r["return_mean"]) for r in rows]))
+
+
+def plot_curves(groups: dict, out_png: str) -> None:
+  """One panel per task; a line per agent x risk: the mean over seeds, with a band of +- one std."""
+  import matplotlib
+  matplotlib.use("Agg")
+  import matplotlib.pyplot as plt
+  tasks = sorted({task for task, _, _ in groups})
+  fig, axes = plt.subplots(1, len(tasks), figsize=(5 * len(tasks), 3.6), squeeze=False)
+  for i, task in enumerate(tasks):
+    ax = axes[0, i]
+    for k, ((t, agent, risk_spec), members) in enumerate(sorted(groups.items())):
+      if t != task:
+        continue
+      curves = [read_curve(m.workdir) for m in members]
+      n = min(len(c[0]) for c in curves)
+      steps = curves[0][0][:n]
+      values = np.stack([c[1][:n] for c in curves])
+      mean, std = values.mean(0), values.std(0)
+      ax.plot(steps, mean, color=f"C{k}", label=f"{agent} {risk_spec} ({len(members)} seeds)")
+      ax.fill_between(steps, mean - std, mean + std, color=f"C{k}", alpha=0.2)
+    ax.set_title(task)
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("evaluation return")
+    ax.legend(fontsize=8)
+  fig.tight_layout()
+  tmp = out_png + ".tmp.png"
+  fig.savefig(tmp, dpi=100)
+  plt.close(fig)
+  os.replace(tmp, out_png)
+
+
+def _csv_text(rows: list[dict]) -> str:
+  import io
+  buffer = io.StringIO()
+  writer = csv.DictWriter(buffer, fieldnames=list(rows[0]))
+  writer.writeheader()
+  writer.writerows(rows)
+  return buffer.getvalue()
+
+
+def _atomic_write(path: str, text: str) -> None:
+  tmp = path + ".tmp"
+  with open(tmp, "w") as f:
+    f.write(text)
+  os.replace(tmp, path)

@@ -1,0 +1,63 @@
+"""launch/sweep.py end to end: a tiny sweep of two trials on a local Ray, the summary, and a re-run that skips them."""
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+pytest.importorskip("ray")
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+TINY = "batch_size=16,num_samples=9,critic_hidden_sizes=(16,16),policy_hidden_sizes=(16,16)"
+ARGS = ["--tasks=cartpole_balance", "--risks=neutral,cvar0.5", "--seeds=0", "--num_steps=200", "--eval_every=100",
+        "--eval_episodes=2", "--time_limit=1", "--min_replay_size=50", "--checkpoint_every=100", f"--config={TINY}",
+        "--num_cpus=2"]
+
+
+def sweep(*args, cwd):
+  env = {**os.environ, "MUJOCO_GL": "disable", "JAX_PLATFORMS": "cpu"}
+  return subprocess.run([sys.executable, os.path.join(ROOT, "launch", "sweep.py"), *args], cwd=cwd, env=env,
+                        capture_output=True, text=True, timeout=600)
+
+
+def test_tiny_sweep_completes_summarises_and_skips_on_rerun(tmp_path):
+  sweep_dir = tmp_path / "sweep"
+  result = sweep(f"--sweep_dir={sweep_dir}", *ARGS, cwd=tmp_path)
+  assert result.returncode == 0, result.stderr[-3000:]
+  for risk_spec in ("neutral", "cvar0.5"):
+    run = sweep_dir / "cartpole_balance" / f"sdpg_{risk_spec}_seed0"
+    assert json.loads((run / "eval_report.json").read_text())["env_steps"] == 200
+    assert (run / "config.json").exists() and (run / "eval.csv").exists()
+  summary = (sweep_dir / "summary.md").read_text()
+  assert "| cartpole_balance | sdpg | neutral | 1 | 200 |" in summary and "cvar0.5" in summary
+  assert (sweep_dir / "summary.csv").exists() and (sweep_dir / "learning_curves.png").exists()
+  status = json.loads((sweep_dir / "sweep_status.json").read_text())
+  assert {s["status"] for s in status.values()} == {"trained"}
+  again = sweep(f"--sweep_dir={sweep_dir}", *ARGS, cwd=tmp_path)
+  assert again.returncode == 0, again.stderr[-3000:]
+  assert again.stderr.count("skip ") == 2
+  assert {s["status"] for s in json.loads((sweep_dir / "sweep_status.json").read_text()).values()} == {"skipped"}
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--tasks=walker_wlak"], "Did you mean: walker_walk"),
+    (["--tasks=walker_walk", "--risks=cvar2"], "out of range"),
+    (["--tasks=walker_walk", "--agents=ppo"], "unknown agent 'ppo'"),
+    (["--tasks=walker_walk", "--config=batch_sise=3"], "unknown config field 'batch_sise'"),
+    (["--grid=missing.json"], "no file"),
+])
+def test_bad_sweeps_fail_before_creating_anything(args, message, tmp_path):
+  result = sweep(f"--sweep_dir={tmp_path / 'sweep'}", *args, cwd=tmp_path)
+  assert result.returncode == 2, result.stderr[-2000:]
+  assert message in result.stderr and not (tmp_path / "sweep").exists()
+
+
+def test_grid_file_is_read(tmp_path):
+  grid = tmp_path / "grid.json"
+  grid.write_text(json.dumps({"tasks": ["walker_walk"], "risks": ["cvar7"]}))
+  result = sweep(f"--sweep_dir={tmp_path / 'sweep'}", f"--grid={grid}", cwd=tmp_path)
+  assert result.returncode == 2 and "cvar7" in result.stderr
+  grid.write_text(json.dumps({"tasks": ["walker_walk"], "riskz": ["cvar0.1"]}))
+  result = sweep(f"--sweep_dir={tmp_path / 'sweep'}", f"--grid={grid}", cwd=tmp_path)
+  assert result.returncode == 2 and "unknown keys ['riskz']" in result.stderr
