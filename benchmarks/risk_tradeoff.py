@@ -3,9 +3,10 @@
   python benchmarks/risk_tradeoff.py --out=benchmarks/results/risk_tradeoff --runs=runs/risk_tradeoff
 
 For every task x risk spec x seed it trains SDPG with ``launch/run.py`` (a normal run folder under ``--runs``), then
-evaluates the final policy with ``launch/evaluate.py --episodes=100``, and writes to ``--out``:
+evaluates the final policy with ``launch/evaluate.py --episodes=100 --risk=cvar0.1``, and writes to ``--out``:
 
-- ``runs.csv``: one row per run (mean, CVaR-0.1, min, risky events per episode over the evaluation episodes);
+- ``runs.csv``: one row per run (mean, CVaR-0.1, min, risky events per episode over the evaluation episodes, and
+  the critic's CVaR-0.1 at the initial states against the Monte-Carlo CVaR-0.1 of the discounted returns);
 - ``summary.csv`` / ``summary.md``: per task x risk, mean and std over seeds of those numbers;
 - ``tradeoff.png``: mean return, CVaR-0.1 and risky events per episode, per task and risk spec, seeds as dots;
 - ``learning_curves.png``: evaluation return during training, mean over seeds;
@@ -73,9 +74,12 @@ def train_and_evaluate(task, risk_spec, seed, num_steps, log):
   report_path = os.path.join(workdir, "evaluation", "report.json")
   fresh = os.path.exists(report_path) and os.path.getmtime(report_path) >= os.path.getmtime(
       os.path.join(workdir, "eval_report.json"))
+  if fresh:
+    with open(report_path) as f:
+      fresh = "predicted_cvar0.1" in json.load(f)["critic"]
   if os.path.exists(os.path.join(workdir, "eval_report.json")) and not fresh:
     command = [python, os.path.join(ROOT, "launch/evaluate.py"), f"--workdir={workdir}",
-               f"--episodes={FLAGS.episodes}", f"--seed={1000 + int(seed)}"]
+               f"--episodes={FLAGS.episodes}", f"--seed={1000 + int(seed)}", "--risk=cvar0.1"]
     log(" ".join(command))
     with open(os.path.join(FLAGS.runs, run_name(task, risk_spec, seed) + ".log"), "a") as out:
       subprocess.run(command, check=True, stdout=out, stderr=subprocess.STDOUT)
@@ -90,10 +94,14 @@ def collect(task, risk_spec, seed, workdir):
           "episodes": report["num_episodes"], "return_mean": stats["mean"]["value"],
           "return_cvar_0.1": stats["cvar_0.1"]["value"], "return_min": stats["min"]["value"],
           "risk_events_per_episode": events.get("per_episode_mean", float("nan")),
-          "episodes_with_risk_event": events.get("episodes_with_any", float("nan"))}
+          "episodes_with_risk_event": events.get("episodes_with_any", float("nan")),
+          # The critic's view at the initial states, against the Monte-Carlo discounted returns from them.
+          "critic_predicted_cvar_0.1": report["critic"]["predicted_cvar0.1"],
+          "monte_carlo_discounted_cvar_0.1": report["critic"]["monte_carlo_cvar0.1"]}
 
 
-METRICS = ["return_mean", "return_cvar_0.1", "return_min", "risk_events_per_episode", "episodes_with_risk_event"]
+METRICS = ["return_mean", "return_cvar_0.1", "return_min", "risk_events_per_episode", "episodes_with_risk_event",
+           "critic_predicted_cvar_0.1", "monte_carlo_discounted_cvar_0.1"]
 
 
 def summarise(rows):
@@ -124,12 +132,14 @@ def write_csv(path, rows):
 
 def write_markdown(path, summary):
   lines = ["| task | risk | seeds | env steps | mean return | CVaR-0.1 | min | risky events / episode | "
-           "episodes with an event |", "|---|---|---|---|---|---|---|---|---|"]
+           "episodes with an event | critic's CVaR-0.1 at s_0 | Monte-Carlo discounted CVaR-0.1 |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
   for s in summary:
     cell = lambda m, fmt: f"{s[m + '_mean']:{fmt}} ± {s[m + '_std']:{fmt}}"
     lines.append(f"| {s['task']} | {s['risk']} | {s['seeds']} | {s['env_steps']} | {cell('return_mean', '.1f')} | "
                  f"{cell('return_cvar_0.1', '.1f')} | {cell('return_min', '.1f')} | "
-                 f"{cell('risk_events_per_episode', '.2f')} | {cell('episodes_with_risk_event', '.2f')} |")
+                 f"{cell('risk_events_per_episode', '.2f')} | {cell('episodes_with_risk_event', '.2f')} | "
+                 f"{cell('critic_predicted_cvar_0.1', '.1f')} | {cell('monte_carlo_discounted_cvar_0.1', '.1f')} |")
   with open(path + ".tmp", "w") as f:
     f.write("\n".join(lines) + "\n")
   os.replace(path + ".tmp", path)
