@@ -44,6 +44,7 @@ class LearningActor(core.Actor):
 
   def update(self):
     due = self._limiter.updates_due(self._counter.get("inserts"), self._counter.get("learner_steps"))
+    metrics = None
     for _ in range(due):
       metrics = self._learner.step()
       steps = self._counter.increment(learner_steps=1)["learner_steps"]
@@ -51,6 +52,10 @@ class LearningActor(core.Actor):
         self.last_metrics = {k: float(v) for k, v in metrics.items()}
         self._logger.write({"env_steps": self._counter.get("train_steps"), "learner_steps": steps,
                             **self.last_metrics})
+    if metrics is not None:
+      # JAX dispatches asynchronously: without this wait the update's compute would be charged to the next
+      # select_action (which needs the new parameters), and the loop's time split would be wrong.
+      jax.block_until_ready(metrics)
 
 
 class Progress:

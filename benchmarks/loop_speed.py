@@ -1,0 +1,79 @@
+"""End-to-end training speed on walker_walk: env steps/s of the single-process driver, with the time split into
+environment, acting, learner updates and everything else.
+
+  python benchmarks/loop_speed.py --out=benchmarks/results/loop_speed.json
+
+Both agents at their defaults (400-300, batch 256, 51 samples / atoms), at 1 update per env step (the paper's
+Algorithm 1, this toolkit's default) and at Acme's default replay ratio (samples_per_insert = 32, i.e. 32 / 256 =
+0.125 updates per env step). Each measurement warms up for ``--warmup`` env steps (learning starts at 1000, and the
+first update compiles), then times ``--steps`` more env steps of ``Experiment.run`` (no evaluation, no checkpoint in
+the window). "acting" includes the n-step adder; "other" is the wall time not spent in the environment, acting or
+updates: the loop itself, the episode logging, the rate limiter, the progress bookkeeping.
+"""
+import csv
+import dataclasses
+import json
+import os
+import platform
+import tempfile
+import time
+
+from absl import app, flags
+
+FLAGS = flags.FLAGS
+flags.DEFINE_list("agents", ["sdpg", "d4pg"], "Agents.")
+flags.DEFINE_list("updates_per_step", ["1.0", "0.125"], "Replay ratios (updates per env step).")
+flags.DEFINE_integer("warmup", 2000, "Env steps before the timed window (learning starts at 1000).")
+flags.DEFINE_integer("steps", 2000, "Env steps in the timed window (whole 1000-step episodes).")
+flags.DEFINE_string("task", "walker_walk", "Task.")
+flags.DEFINE_string("out", "", "Write the results as JSON here.")
+
+
+def measure(agent: str, updates_per_step: float) -> dict:
+  import agents
+  from sdpg_control.experiments import Experiment, ExperimentConfig
+  config = ExperimentConfig(task=FLAGS.task, agent=agent, seed=0, num_steps=FLAGS.warmup, eval_every=10 ** 9,
+                            eval_episodes=1, updates_per_step=updates_per_step, checkpoint_every=10 ** 9,
+                            learner_log_every=10 ** 9)
+  with tempfile.TemporaryDirectory() as workdir:
+    experiment = Experiment(config, agents.make_builder(agent), workdir, progress=False)
+    experiment._evaluate = lambda scheduled: None  # no evaluation episodes in a throughput run
+    experiment._finish = lambda: {}                # nor the final evaluation and checkpoint
+    experiment.run()
+    experiment.config = dataclasses.replace(config, num_steps=FLAGS.warmup + FLAGS.steps)
+    start = time.perf_counter()
+    experiment.run()
+    wall = time.perf_counter() - start
+    experiment._logs["train"].close()
+    with open(os.path.join(workdir, "train.csv"), newline="") as f:
+      rows = [r for r in csv.DictReader(f) if int(r["env_steps"]) > FLAGS.warmup]
+  split = {key: sum(float(r[f"{key}_seconds"]) for r in rows) for key in ("env", "actor", "update")}
+  steps = sum(int(r["episode_length"]) for r in rows)
+  other = wall - sum(split.values())
+  return {"agent": agent, "updates_per_step": updates_per_step, "env_steps": steps,
+          "updates": experiment.counter.get("learner_steps"), "wall_seconds": wall,
+          "env_steps_per_second": steps / wall, "env_seconds": split["env"], "acting_seconds": split["actor"],
+          "update_seconds": split["update"], "other_seconds": other, "other_fraction": other / wall}
+
+
+def main(argv):
+  del argv
+  import jax
+  results = []
+  for ratio in FLAGS.updates_per_step:
+    for agent in FLAGS.agents:
+      r = measure(agent, float(ratio))
+      results.append(r)
+      print(f"{agent} at {float(ratio):g} updates/step: {r['env_steps_per_second']:.1f} env steps/s; "
+            f"env {r['env_seconds']:.1f} s, acting {r['acting_seconds']:.1f} s, updates {r['update_seconds']:.1f} s, "
+            f"other {r['other_seconds']:.2f} s ({100 * r['other_fraction']:.1f}%) of {r['wall_seconds']:.1f} s",
+            flush=True)
+  if FLAGS.out:
+    with open(FLAGS.out, "w") as f:
+      json.dump({"results": results, "task": FLAGS.task, "warmup": FLAGS.warmup, "steps": FLAGS.steps,
+                 "machine": f"{platform.machine()}, {os.cpu_count()} CPUs", "jax": jax.__version__,
+                 "date": time.strftime("%Y-%m-%d")}, f, indent=2)
+
+
+if __name__ == "__main__":
+  app.run(main)
