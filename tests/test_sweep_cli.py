@@ -42,7 +42,6 @@ def test_tiny_sweep_completes_summarises_and_skips_on_rerun(tmp_path):
 
 @pytest.mark.parametrize("args, message", [
     (["--tasks=walker_wlak"], "Did you mean: walker_walk"),
-    (["--tasks=walker_walk", "--risks=cvar2"], "out of range"),
     (["--tasks=walker_walk", "--agents=ppo"], "unknown agent 'ppo'"),
     (["--tasks=walker_walk", "--config=batch_sise=3"], "unknown config field 'batch_sise'"),
     (["--grid=missing.json"], "no file"),
@@ -53,11 +52,11 @@ def test_bad_sweeps_fail_before_creating_anything(args, message, tmp_path):
   assert message in result.stderr and not (tmp_path / "sweep").exists()
 
 
-def test_grid_file_is_read(tmp_path):
-  grid = tmp_path / "grid.json"
-  grid.write_text(json.dumps({"tasks": ["walker_walk"], "risks": ["cvar7"]}))
+def test_grid_file_is_read_and_checked(tmp_path):
+  grid = tmp_path / "grid.yaml"
+  grid.write_text("tasks: [walker_walk]\nrisks: [neutral, cvar7]\n")  # read (YAML), then cvar7 is rejected
   result = sweep(f"--sweep_dir={tmp_path / 'sweep'}", f"--grid={grid}", cwd=tmp_path)
-  assert result.returncode == 2 and "cvar7" in result.stderr
-  grid.write_text(json.dumps({"tasks": ["walker_walk"], "riskz": ["cvar0.1"]}))
+  assert result.returncode == 2 and "cvar7" in result.stderr and "out of range" in result.stderr
+  grid.write_text("tasks: [walker_walk]\nriskz: [cvar0.1]\n")
   result = sweep(f"--sweep_dir={tmp_path / 'sweep'}", f"--grid={grid}", cwd=tmp_path)
   assert result.returncode == 2 and "unknown keys ['riskz']" in result.stderr
