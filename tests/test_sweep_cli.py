@@ -60,3 +60,16 @@ def test_grid_file_is_read_and_checked(tmp_path):
   grid.write_text("tasks: [walker_walk]\nriskz: [cvar0.1]\n")
   result = sweep(f"--sweep_dir={tmp_path / 'sweep'}", f"--grid={grid}", cwd=tmp_path)
   assert result.returncode == 2 and "unknown keys ['riskz']" in result.stderr
+
+
+@pytest.mark.slow
+def test_sweep_of_two_tasks_two_risks_two_seeds(tmp_path):
+  """The issue's small end-to-end sweep: 2 tasks x 2 risk specs x 2 seeds (8 trials), a few hundred steps each."""
+  sweep_dir = tmp_path / "sweep"
+  args = [a for a in ARGS if not a.startswith(("--tasks", "--seeds"))]
+  result = sweep(f"--sweep_dir={sweep_dir}", "--tasks=cartpole_balance,point_mass_risky", "--seeds=0,1", *args,
+                 cwd=tmp_path)
+  assert result.returncode == 0, result.stderr[-3000:]
+  rows = (sweep_dir / "summary.csv").read_text().strip().splitlines()
+  assert len(rows) == 1 + 4  # header, 2 tasks x 2 risk specs
+  assert all(",2,200," in row for row in rows[1:])  # 2 seeds, 200 env steps each
