@@ -7,7 +7,6 @@
 Every bad flag (unknown task, agent, risk spec or config field; a workdir that holds another run) stops the job
 before anything is created, with a message on stderr and exit code 2.
 """
-import dataclasses
 import functools
 import json
 import os

@@ -90,9 +90,6 @@ class ActorWorker:
     return {"transitions": stacked, "env_steps": num_steps, "episodes": episodes,
             "seconds": time.perf_counter() - start, "seed": self.seed}
 
-  def ping(self) -> int:
-    return self.seed
-
 
 class DistributedExperiment(Experiment):
   """The :class:`Experiment` driver with its acting done by ``num_actors`` Ray actors (module docstring)."""
@@ -142,7 +139,6 @@ class DistributedExperiment(Experiment):
     last_refresh = [self.counter.get("train_steps")] * self.num_actors
     pending = {w.collect.remote(self.chunk_size, params_ref): i for i, w in enumerate(self.workers)}
     self._evaluate_if_due()
-    in_flight_steps = 0
     while self.counter.get("train_steps") < total:
       t0 = time.perf_counter()
       ready, _ = ray.wait(list(pending), num_returns=1)
