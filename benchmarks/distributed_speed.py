@@ -49,7 +49,7 @@ def _run(num_actors, chunk_size, updates_per_step, steps):
         chunk_size=chunk_size, refresh_every=1000, progress=False,
         on_chunk=lambda e: marks.append((time.perf_counter(), e.counter.get("train_steps"),
                                          e.counter.get("learner_steps"))))
-    experiment._evaluate = lambda scheduled: None  # no evaluation episodes in a throughput run
+    experiment._evaluate = lambda scheduled: ({}, None)  # no evaluation episodes in a throughput run
     experiment._finish = lambda: {}
     experiment.run()
   start = next(m for m in marks if m[1] >= FLAGS.warmup)

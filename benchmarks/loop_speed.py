@@ -37,7 +37,7 @@ def measure(agent: str, updates_per_step: float) -> dict:
                             learner_log_every=10 ** 9)
   with tempfile.TemporaryDirectory() as workdir:
     experiment = Experiment(config, agents.make_builder(agent), workdir, progress=False)
-    experiment._evaluate = lambda scheduled: None  # no evaluation episodes in a throughput run
+    experiment._evaluate = lambda scheduled: ({}, None)  # no evaluation episodes in a throughput run
     experiment._finish = lambda: {}                # nor the final evaluation and checkpoint
     experiment.run()
     experiment.config = dataclasses.replace(config, num_steps=FLAGS.warmup + FLAGS.steps)

@@ -10,13 +10,13 @@ evaluates the final policy with ``launch/evaluate.py --episodes=100 --risk=cvar0
 - ``summary.csv`` / ``summary.md``: per task x risk, mean and std over seeds of those numbers;
 - ``tradeoff.png``: mean return, CVaR-0.1 and risky events per episode, per task and risk spec, seeds as dots;
 - ``learning_curves.png``: evaluation return during training, mean over seeds;
-- each run's ``config.json``, ``eval.csv`` and ``evaluation/report.json`` under ``runs/<run name>/``.
+- each run's ``config.json``, ``eval.csv``, ``learner.csv``, ``eval_report.json`` and ``evaluation/report.json``
+  under ``runs/<run name>/``.
 
 Resumable: a run with a final ``eval_report.json`` of the requested length is not trained again, one with
 checkpoints is resumed (``--resume``), and an evaluation already written is reused. Runs go ``--jobs`` at a time.
 """
 import concurrent.futures
-import csv
 import json
 import os
 import platform
@@ -26,6 +26,8 @@ import sys
 import time
 
 from absl import app, flags
+
+from sdpg_control.experiments import sweep
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -48,21 +50,13 @@ def run_name(task, risk_spec, seed):
   return f"{task}_{risk_spec}_seed{seed}"
 
 
-def _steps_done(workdir):
-  path = os.path.join(workdir, "eval_report.json")
-  if not os.path.exists(path):
-    return -1
-  with open(path) as f:
-    return int(json.load(f)["env_steps"])
-
-
 def train_and_evaluate(task, risk_spec, seed, num_steps, log):
   """Trains (or resumes) one run and evaluates it; returns its run folder."""
   workdir = os.path.join(FLAGS.runs, run_name(task, risk_spec, seed))
   python = sys.executable
-  if FLAGS.train and _steps_done(workdir) < num_steps:
+  if FLAGS.train and sweep.finished_steps(workdir) < num_steps:
     command = [python, os.path.join(ROOT, "launch/run.py"), f"--workdir={workdir}", f"--num_steps={num_steps}"]
-    if os.path.isdir(os.path.join(workdir, "checkpoints")) and os.listdir(os.path.join(workdir, "checkpoints")):
+    if sweep.has_checkpoint(workdir):
       command.append("--resume")
     else:
       command += [f"--task={task}", f"--risk={risk_spec}", f"--seed={seed}", "--agent=sdpg",
@@ -90,7 +84,7 @@ def collect(task, risk_spec, seed, workdir):
   with open(os.path.join(workdir, "evaluation", "report.json")) as f:
     report = json.load(f)
   stats, events = report["stats"], report.get("risk_events", {})
-  return {"task": task, "risk": risk_spec, "seed": int(seed), "env_steps": _steps_done(workdir),
+  return {"task": task, "risk": risk_spec, "seed": int(seed), "env_steps": sweep.finished_steps(workdir),
           "episodes": report["num_episodes"], "return_mean": stats["mean"]["value"],
           "return_cvar_0.1": stats["cvar_0.1"]["value"], "return_min": stats["min"]["value"],
           "risk_events_per_episode": events.get("per_episode_mean", float("nan")),
@@ -121,15 +115,6 @@ def summarise(rows):
   return summary
 
 
-def write_csv(path, rows):
-  tmp = path + ".tmp"
-  with open(tmp, "w", newline="") as f:
-    writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-    writer.writeheader()
-    writer.writerows(rows)
-  os.replace(tmp, path)
-
-
 def write_markdown(path, summary):
   lines = ["| task | risk | seeds | env steps | mean return | CVaR-0.1 | min | risky events / episode | "
            "episodes with an event | critic's CVaR-0.1 at s_0 | Monte-Carlo discounted CVaR-0.1 |",
@@ -140,9 +125,7 @@ def write_markdown(path, summary):
                  f"{cell('return_cvar_0.1', '.1f')} | {cell('return_min', '.1f')} | "
                  f"{cell('risk_events_per_episode', '.2f')} | {cell('episodes_with_risk_event', '.2f')} | "
                  f"{cell('critic_predicted_cvar_0.1', '.1f')} | {cell('monte_carlo_discounted_cvar_0.1', '.1f')} |")
-  with open(path + ".tmp", "w") as f:
-    f.write("\n".join(lines) + "\n")
-  os.replace(path + ".tmp", path)
+  sweep.atomic_write(path, "\n".join(lines) + "\n")
 
 
 def plot(rows, out):
@@ -172,16 +155,12 @@ def plot(rows, out):
   for i, task in enumerate(tasks):
     ax = axes[0, i]
     for k, risk_spec in enumerate(FLAGS.risks):
-      curves = []
-      for seed in FLAGS.seeds:
-        path = os.path.join(out, "runs", run_name(task, risk_spec, seed), "eval.csv")
-        if os.path.exists(path):
-          with open(path, newline="") as f:
-            curves.append([(float(r["env_steps"]), float(r["return_mean"])) for r in csv.DictReader(f)])
+      folders = [os.path.join(out, "runs", run_name(task, risk_spec, seed)) for seed in FLAGS.seeds]
+      curves = [sweep.read_curve(f) for f in folders if os.path.exists(os.path.join(f, "eval.csv"))]
       if curves:
-        n = min(len(c) for c in curves)
-        steps = [c[0] for c in curves[0][:n]]
-        values = np.array([[v for _, v in c[:n]] for c in curves])
+        n = min(len(c[0]) for c in curves)
+        steps = curves[0][0][:n]
+        values = np.stack([c[1][:n] for c in curves])
         ax.plot(steps, values.mean(0), color=f"C{k}", label=risk_spec)
         ax.fill_between(steps, values.min(0), values.max(0), color=f"C{k}", alpha=0.15)
     ax.set_xlabel("environment steps")
@@ -228,14 +207,15 @@ def main(argv):
     rows.append(collect(task, risk_spec, seed, workdir))
     target = os.path.join(FLAGS.out, "runs", run_name(task, risk_spec, seed))
     os.makedirs(os.path.join(target, "evaluation"), exist_ok=True)
-    for name in ["config.json", "eval.csv", "eval_report.json", os.path.join("evaluation", "report.json")]:
+    for name in ["config.json", "eval.csv", "learner.csv", "eval_report.json",
+                 os.path.join("evaluation", "report.json")]:
       shutil.copyfile(os.path.join(workdir, name), os.path.join(target, name))
   if not rows:
     log("no finished runs")
     return
-  write_csv(os.path.join(FLAGS.out, "runs.csv"), rows)
+  sweep.write_csv(os.path.join(FLAGS.out, "runs.csv"), rows)
   summary = summarise(rows)
-  write_csv(os.path.join(FLAGS.out, "summary.csv"), summary)
+  sweep.write_csv(os.path.join(FLAGS.out, "summary.csv"), summary)
   write_markdown(os.path.join(FLAGS.out, "summary.md"), summary)
   plot(rows, FLAGS.out)
   with open(os.path.join(FLAGS.out, "settings.json"), "w") as f:

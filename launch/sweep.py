@@ -148,7 +148,7 @@ def main(argv):
   results = sweep.run_sweep(trials, address=FLAGS.address, num_cpus=FLAGS.num_cpus, log=log)
   os.makedirs(FLAGS.sweep_dir, exist_ok=True)
   status = {t.name: results.get(t.name, {"status": "not run"}) for t in trials}
-  sweep._atomic_write(os.path.join(FLAGS.sweep_dir, "sweep_status.json"), json.dumps(status, indent=2))
+  sweep.atomic_write(os.path.join(FLAGS.sweep_dir, "sweep_status.json"), json.dumps(status, indent=2))
   rows = sweep.summarise(trials, FLAGS.sweep_dir)
   if rows:
     with open(os.path.join(FLAGS.sweep_dir, "summary.md")) as f:

@@ -18,7 +18,6 @@ the actors' episodes in progress: a resumed distributed run starts fresh actor e
 driver, it is not bit-identical to an uninterrupted run, since the actors' speeds already make it non-deterministic).
 """
 import os
-import time
 from typing import Callable, Optional
 
 import numpy as np
@@ -66,7 +65,6 @@ class ActorWorker:
       self._source.params = params
     if self._source.params is None:
       raise RuntimeError("collect called before the actor was sent parameters")
-    start = time.perf_counter()
     episodes = []
     for _ in range(num_steps):
       if self._timestep is None or self._timestep.last():
@@ -87,8 +85,7 @@ class ActorWorker:
     transitions = self._chunk[:]
     self._chunk.clear()
     stacked = types.Transition(*(np.stack(field) for field in zip(*transitions))) if transitions else None
-    return {"transitions": stacked, "env_steps": num_steps, "episodes": episodes,
-            "seconds": time.perf_counter() - start, "seed": self.seed}
+    return {"transitions": stacked, "env_steps": num_steps, "episodes": episodes, "seed": self.seed}
 
 
 class DistributedExperiment(Experiment):
@@ -113,7 +110,6 @@ class DistributedExperiment(Experiment):
     self.inserts_per_actor = [0] * num_actors
     self.first_observations: list = [None] * num_actors
     self._actor_log = CSVLogger(workdir, "actors")
-    self.seconds = {"learner": 0.0, "wait": 0.0, "insert": 0.0, "evaluate": 0.0}
 
   def _seed(self, index: int) -> int:
     return self.config.seed + 1000 * (index + 1) + 100_000 * self.restarts[index]
@@ -140,9 +136,7 @@ class DistributedExperiment(Experiment):
     pending = {w.collect.remote(self.chunk_size, params_ref): i for i, w in enumerate(self.workers)}
     self._evaluate_if_due()
     while self.counter.get("train_steps") < total:
-      t0 = time.perf_counter()
       ready, _ = ray.wait(list(pending), num_returns=1)
-      self.seconds["wait"] += time.perf_counter() - t0
       index = pending.pop(ready[0])
       try:
         chunk = ray.get(ready[0])
@@ -153,7 +147,7 @@ class DistributedExperiment(Experiment):
         pending[self.workers[index].collect.remote(self.chunk_size, params_ref)] = index
         continue
       self._insert(index, chunk)
-      self._update()
+      self.learning_actor.update()  # the updates the rate limiter owes after these inserts
       steps = self.counter.get("train_steps")
       if self.progress:
         self.progress.update(steps)
@@ -161,16 +155,14 @@ class DistributedExperiment(Experiment):
         self.on_chunk(self)
       if steps >= total:
         break
-      t0 = time.perf_counter()
       self._evaluate_if_due()
-      self.seconds["evaluate"] += time.perf_counter() - t0
       if steps - self._last_checkpoint >= config.checkpoint_every:
         self.save_checkpoint()
       fresh = None
       if steps - last_refresh[index] >= self.refresh_every:
         params_ref = self._params()
         fresh, last_refresh[index] = params_ref, steps
-      remaining = total - steps - sum(self.chunk_size for _ in pending)
+      remaining = total - steps - len(pending) * self.chunk_size
       if remaining > 0:
         pending[self.workers[index].collect.remote(min(self.chunk_size, remaining), fresh)] = index
       elif not pending:
@@ -181,14 +173,12 @@ class DistributedExperiment(Experiment):
     return self._finish()
 
   def _insert(self, index: int, chunk: dict) -> None:
-    t0 = time.perf_counter()
     batch = chunk["transitions"]
     if batch is not None:
       if self.first_observations[index] is None:
         self.first_observations[index] = np.array(batch.observation[0])
       for i in range(len(batch.reward)):
-        self.replay.add(types.Transition(*(field[i] for field in batch)))
-      self.counter.increment(inserts=len(batch.reward))
+        self.insert(types.Transition(*(field[i] for field in batch)))
       self.inserts_per_actor[index] += len(batch.reward)
     self.counter.increment(train_steps=chunk["env_steps"])
     for episode in chunk["episodes"]:
@@ -198,12 +188,6 @@ class DistributedExperiment(Experiment):
                                  "actor_seed": chunk["seed"], **episode})
       if self.progress:
         self.progress.train_return = episode["episode_return"]
-    self.seconds["insert"] += time.perf_counter() - t0
-
-  def _update(self) -> None:
-    t0 = time.perf_counter()
-    self.learning_actor.update()  # the updates the rate limiter owes after these inserts
-    self.seconds["learner"] += time.perf_counter() - t0
 
   def _replace(self, index: int, error: Exception) -> None:
     import ray

@@ -98,11 +98,7 @@ class Experiment:
     self.counter = counting.Counter()
     self.replay = ReplayBuffer(agent_config.max_replay_size, self.spec.obs_dim, self.spec.act_dim, seed=seed)
 
-    def insert(transition):
-      self.replay.add(transition)
-      self.counter.increment(inserts=1)
-
-    self.adder = NStepAdder(insert, agent_config.n_step, agent_config.discount)
+    self.adder = NStepAdder(self.insert, agent_config.n_step, agent_config.discount)
     batch_size = agent_config.batch_size
     self.learner = builder.make_learner(self.spec, self.measure, seed, lambda: self.replay.sample(batch_size))
     self.actor = actors.FeedForwardActor(builder.make_policy(self.spec, evaluation=False), self.learner, seed + 1,
@@ -124,6 +120,11 @@ class Experiment:
     self.progress = Progress(config.num_steps) if progress else None
     self._next_eval = 0
     self._last_checkpoint = 0
+
+  def insert(self, transition) -> None:
+    """Stores one n-step transition and counts it (the rate limiter reads the count)."""
+    self.replay.add(transition)
+    self.counter.increment(inserts=1)
 
   # --- the resolved config --------------------------------------------------------------------------------------
   def describe(self) -> dict:
@@ -217,17 +218,16 @@ class Experiment:
       row["risk_events_mean"] = float(np.mean([r["risk_events"] for r in results]))
     return row, returns
 
-  def _evaluate(self, scheduled: bool) -> np.ndarray:
-    """Runs and logs an evaluation; a scheduled one moves the schedule on. Returns the episode returns."""
+  def _evaluate(self, scheduled: bool) -> tuple[dict, np.ndarray]:
+    """Runs and logs an evaluation; a scheduled one moves the schedule on. Returns its eval.csv row and returns."""
     steps = self.counter.get("train_steps")
     row, returns = self.evaluate(self.config.eval_episodes)
     self._logs["eval"].write(row)
-    self._last_eval_row = row
     if self.progress:
       self.progress.eval_return = row["return_mean"]
     if scheduled:
       self._next_eval = steps + self.config.eval_every
-    return returns
+    return row, returns
 
   def _evaluate_if_due(self) -> None:
     if self.counter.get("train_steps") >= self._next_eval:
@@ -267,13 +267,13 @@ class Experiment:
       self.progress.update(self.counter.get("train_steps"), force=True)
     # The final evaluation counts as the scheduled one when one is due, so that extending the run later
     # (--resume with a larger --num_steps) neither repeats nor skips an evaluation; then the final checkpoint.
-    returns = self._evaluate(scheduled=self.counter.get("train_steps") >= self._next_eval)
+    row, returns = self._evaluate(scheduled=self.counter.get("train_steps") >= self._next_eval)
     self.save_checkpoint()
     report = risk.episode_risk_report(returns, seed=config.seed)
     report.update({"env_steps": self.counter.get("train_steps"), "task": config.task, "agent": self.builder.name,
                    "risk": str(self.measure)})
-    if "risk_events_mean" in self._last_eval_row:
-      report["risk_events_per_episode"] = self._last_eval_row["risk_events_mean"]
+    if "risk_events_mean" in row:
+      report["risk_events_per_episode"] = row["risk_events_mean"]
     _write_json(os.path.join(self.workdir, "eval_report.json"), report)
     plot_learning_curve(os.path.join(self.workdir, "eval.csv"), os.path.join(self.workdir, "learning_curve.png"),
                         title=f"{self.builder.name} {config.task} {self.measure}")

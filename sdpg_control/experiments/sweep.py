@@ -49,7 +49,8 @@ def trial_dir(sweep_dir: str, experiment: ExperimentConfig) -> str:
   return os.path.join(sweep_dir, experiment.task, f"{experiment.agent}_{experiment.risk}_seed{experiment.seed}")
 
 
-def _finished_steps(workdir: str) -> int:
+def finished_steps(workdir: str) -> int:
+  """The env steps of a run folder's final report (``eval_report.json``); -1 if it has none."""
   path = os.path.join(workdir, "eval_report.json")
   if not os.path.exists(path):
     return -1
@@ -57,16 +58,17 @@ def _finished_steps(workdir: str) -> int:
     return int(json.load(f)["env_steps"])
 
 
-def _has_checkpoint(workdir: str) -> bool:
+def has_checkpoint(workdir: str) -> bool:
+  """Whether a run folder holds a checkpoint to resume from."""
   directory = os.path.join(workdir, "checkpoints")
   return os.path.isdir(directory) and any(n.endswith(".npz") for n in os.listdir(directory))
 
 
 def trial_state(trial: Trial) -> str:
   """"finished", "interrupted" (has checkpoints, not finished) or "new"."""
-  if _finished_steps(trial.workdir) >= trial.experiment.num_steps:
+  if finished_steps(trial.workdir) >= trial.experiment.num_steps:
     return "finished"
-  return "interrupted" if _has_checkpoint(trial.workdir) else "new"
+  return "interrupted" if has_checkpoint(trial.workdir) else "new"
 
 
 def run_trial(trial: Trial) -> dict:
@@ -76,7 +78,7 @@ def run_trial(trial: Trial) -> dict:
   from sdpg_control.experiments.run_experiment import Experiment
   state = trial_state(trial)
   if state == "finished":
-    return {"status": "skipped", "env_steps": _finished_steps(trial.workdir)}
+    return {"status": "skipped", "env_steps": finished_steps(trial.workdir)}
   if state == "new" and os.path.exists(trial.workdir):
     shutil.rmtree(trial.workdir)  # it died before its first checkpoint: nothing to resume from
   experiment = Experiment(trial.experiment, trial.builder_factory(), trial.workdir, progress=False)
@@ -97,7 +99,7 @@ def run_sweep(trials: Sequence[Trial], address: Optional[str] = None, num_cpus: 
   todo = []
   for trial in trials:
     if trial_state(trial) == "finished":
-      results[trial.name] = {"status": "skipped", "env_steps": _finished_steps(trial.workdir)}
+      results[trial.name] = {"status": "skipped", "env_steps": finished_steps(trial.workdir)}
       log(f"skip {trial.name} (finished)")
     else:
       todo.append(trial)
@@ -131,14 +133,14 @@ def summarise(trials: Sequence[Trial], out_dir: str) -> list[dict]:
   """Writes summary.csv, summary.md and learning_curves.png for the finished trials; returns the summary rows."""
   groups: dict = {}
   for trial in trials:
-    if _finished_steps(trial.workdir) < 0:
+    if finished_steps(trial.workdir) < 0:
       continue
     e = trial.experiment
     groups.setdefault((e.task, e.agent, e.risk), []).append(trial)
   rows = []
   for (task, agent, risk_spec), members in groups.items():
     row = {"task": task, "agent": agent, "risk": risk_spec, "seeds": len(members),
-           "env_steps": min(_finished_steps(t.workdir) for t in members)}
+           "env_steps": min(finished_steps(t.workdir) for t in members)}
     for name, key in METRICS:
       values = []
       for t in members:
@@ -151,13 +153,13 @@ def summarise(trials: Sequence[Trial], out_dir: str) -> list[dict]:
   if not rows:
     return rows
   os.makedirs(out_dir, exist_ok=True)
-  _atomic_write(os.path.join(out_dir, "summary.csv"), _csv_text(rows))
+  write_csv(os.path.join(out_dir, "summary.csv"), rows)
   lines = ["| task | agent | risk | seeds | env steps | final eval return | CVaR-0.1 |", "|---|---|---|---|---|---|---|"]
   for r in rows:
     lines.append(f"| {r['task']} | {r['agent']} | {r['risk']} | {r['seeds']} | {r['env_steps']} | "
                  f"{r['return_mean_mean']:.1f} ± {r['return_mean_std']:.1f} | "
                  f"{r['return_cvar_0.1_mean']:.1f} ± {r['return_cvar_0.1_std']:.1f} |")
-  _atomic_write(os.path.join(out_dir, "summary.md"), "\n".join(lines) + "\n")
+  atomic_write(os.path.join(out_dir, "summary.md"), "\n".join(lines) + "\n")
   plot_curves(groups, os.path.join(out_dir, "learning_curves.png"))
   return rows
 
@@ -199,16 +201,17 @@ def plot_curves(groups: dict, out_png: str) -> None:
   os.replace(tmp, out_png)
 
 
-def _csv_text(rows: list[dict]) -> str:
+def write_csv(path: str, rows: list[dict]) -> None:
+  """Writes ``rows`` (dicts with the same keys) as a CSV file, atomically."""
   import io
   buffer = io.StringIO()
   writer = csv.DictWriter(buffer, fieldnames=list(rows[0]))
   writer.writeheader()
   writer.writerows(rows)
-  return buffer.getvalue()
+  atomic_write(path, buffer.getvalue())
 
 
-def _atomic_write(path: str, text: str) -> None:
+def atomic_write(path: str, text: str) -> None:
   tmp = path + ".tmp"
   with open(tmp, "w") as f:
     f.write(text)
