@@ -122,10 +122,12 @@ def resolve():
   if float(grid["updates_per_step"]) <= 0:
     fail(f"updates_per_step must be > 0, got {grid['updates_per_step']}")
   trials = []
-  for task in tasks:
-    for name in agent_names:
-      for measure in measures:
-        for seed in seeds:
+  # Seed-major order: Ray starts trials in this order, so a sweep stopped part-way has every task x agent x risk at
+  # its first seeds rather than every seed of the first task.
+  for seed in seeds:
+    for task in tasks:
+      for name in agent_names:
+        for measure in measures:
           experiment = ExperimentConfig(
               task=task, agent=name, risk=measure, seed=seed, num_steps=int(grid["num_steps"]),
               eval_every=int(grid["eval_every"]), eval_episodes=int(grid["eval_episodes"]),

@@ -172,7 +172,8 @@ def read_curve(workdir: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def plot_curves(groups: dict, out_png: str) -> None:
-  """One panel per task; a line per agent x risk: the mean over seeds, with a band of +- one std."""
+  """One panel per task; a line per agent x risk: the mean over seeds, with a band of +- one std (ddof 1, as in
+  summary.md)."""
   import matplotlib
   matplotlib.use("Agg")
   import matplotlib.pyplot as plt
@@ -187,7 +188,7 @@ def plot_curves(groups: dict, out_png: str) -> None:
       n = min(len(c[0]) for c in curves)
       steps = curves[0][0][:n]
       values = np.stack([c[1][:n] for c in curves])
-      mean, std = values.mean(0), values.std(0)
+      mean, std = values.mean(0), (values.std(0, ddof=1) if len(values) > 1 else np.zeros_like(values[0]))
       ax.plot(steps, mean, color=f"C{k}", label=f"{agent} {risk_spec} ({len(members)} seeds)")
       ax.fill_between(steps, mean - std, mean + std, color=f"C{k}", alpha=0.2)
     ax.set_title(task)

@@ -1,0 +1,217 @@
+"""The learning benchmark's results: SDPG and D4PG evaluation curves beside the published D4PG curves.
+
+  python launch/sweep.py --sweep_dir=runs/learning --grid=benchmarks/learning_grid.yaml       # trains (resumable)
+  python benchmarks/learning.py --sweep_dir=runs/learning --out_dir=benchmarks/results/learning
+
+Reads every run folder ``<sweep_dir>/<task>/<agent>_<risk>_seed<k>/`` of the sweep (finished or not) and the
+published D4PG scores (``../shared/reference/dmc_proprio-d4pg.json.gz``: DreamerV3's release, 10 seeds per task), and
+writes to ``--out_dir``:
+
+- ``evaluations.csv``: every evaluation point of every run (task, agent, risk, seed, env_steps, learner_steps,
+  return_mean, return_std, return_cvar_0.1);
+- ``budgets.csv`` / ``budgets.md``: at each budget (100k, 250k, 500k env steps) the mean +- std over seeds of each
+  agent's evaluation return at that step, with the number of seeds that reached it, and the published D4PG's;
+- ``learning_curves.png``: a panel per task, mean +- std over seeds per agent, the published D4PG curve dashed;
+- ``configs/<task>/<run>.json``: each run's config.json, so the table's settings are on record.
+
+The published curves are logged at irregular steps per seed; a seed's value at step x is the linear interpolation
+between its two logged points around x (a seed whose log starts after x, or ends more than 10k steps before it, does
+not count at x).
+"""
+import csv
+import gzip
+import json
+import os
+import platform
+import re
+import shutil
+import time
+from typing import Optional
+
+import numpy as np
+from absl import app, flags
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+RUN_NAME = re.compile(r"^(?P<agent>[a-z0-9]+)_(?P<risk>.+)_seed(?P<seed>\d+)$")
+
+FLAGS = flags.FLAGS
+flags.DEFINE_string("sweep_dir", "runs/learning", "The sweep's folder (<task>/<agent>_<risk>_seed<k>/eval.csv).")
+flags.DEFINE_string("out_dir", "benchmarks/results/learning", "Where the results go.")
+flags.DEFINE_string("reference", os.path.join(os.path.dirname(ROOT), "shared", "reference",
+                                              "dmc_proprio-d4pg.json.gz"), "Published D4PG scores (JSON, gzip).")
+flags.DEFINE_list("budgets", ["100000", "250000", "500000"], "Env-step budgets of the table.")
+
+
+def read_runs(sweep_dir: str) -> list[dict]:
+  """Every evaluation point of every run folder under ``sweep_dir``, as rows sorted by task, agent, risk, seed, step."""
+  rows = []
+  for task in sorted(os.listdir(sweep_dir)):
+    task_dir = os.path.join(sweep_dir, task)
+    if not os.path.isdir(task_dir):
+      continue
+    for run in sorted(os.listdir(task_dir)):
+      match = RUN_NAME.match(run)
+      path = os.path.join(task_dir, run, "eval.csv")
+      if not match or not os.path.exists(path):
+        continue
+      with open(path, newline="") as f:
+        for r in csv.DictReader(f):
+          rows.append({"task": task, "agent": match["agent"], "risk": match["risk"], "seed": int(match["seed"]),
+                       "env_steps": int(r["env_steps"]), "learner_steps": int(r["learner_steps"]),
+                       "return_mean": float(r["return_mean"]), "return_std": float(r["return_std"]),
+                       "return_cvar_0.1": float(r["return_cvar_0.1"])})
+  rows.sort(key=lambda r: (r["task"], r["agent"], r["risk"], r["seed"], r["env_steps"]))
+  return rows
+
+
+def load_reference(path: str) -> dict[str, list[tuple[np.ndarray, np.ndarray]]]:
+  """{task: [(steps [K_s], returns [K_s]) per seed]} from a DreamerV3-style score file (task names without 'dmc_')."""
+  with gzip.open(path, "rt") as f:
+    entries = json.load(f)
+  curves: dict = {}
+  for e in entries:
+    task = e["task"][len("dmc_"):] if e["task"].startswith("dmc_") else e["task"]
+    order = np.argsort(np.asarray(e["xs"], np.float64), kind="stable")
+    curves.setdefault(task, []).append((np.asarray(e["xs"], np.float64)[order],
+                                        np.asarray(e["ys"], np.float64)[order]))
+  return curves
+
+
+END_TOLERANCE = 10_000  # published logs end anywhere from 490k to 500k: a log ending this close to a step counts
+
+
+def reference_at(seeds: list[tuple[np.ndarray, np.ndarray]], step: float) -> np.ndarray:
+  """Each seed's return at ``step`` (linear interpolation; a log ending less than END_TOLERANCE steps before it gives
+  its last value), for the seeds whose log covers it: shape [S']."""
+  values = [np.interp(step, xs, ys) for xs, ys in seeds if xs[0] <= step <= xs[-1] + END_TOLERANCE]
+  return np.asarray(values, np.float64)
+
+
+def mean_std(values: np.ndarray) -> tuple[float, float]:
+  """Mean and sample standard deviation (ddof 1; 0 for a single value) of ``values`` [S]."""
+  values = np.asarray(values, np.float64)
+  return float(values.mean()), (float(values.std(ddof=1)) if len(values) > 1 else 0.0)
+
+
+def runs_at(rows: list[dict], task: str, agent: str, risk: str, step: int) -> np.ndarray:
+  """The evaluation return at exactly ``step`` of every seed of (task, agent, risk) that reached it: shape [S']."""
+  return np.asarray([r["return_mean"] for r in rows if (r["task"], r["agent"], r["risk"], r["env_steps"])
+                     == (task, agent, risk, step)], np.float64)
+
+
+def budget_table(rows: list[dict], reference: dict, budgets: list[int]) -> list[dict]:
+  """One row per task x budget: each agent's mean, std and seeds at that step, and the published D4PG's."""
+  groups = sorted({(r["agent"], r["risk"]) for r in rows})
+  table = []
+  for task in sorted({r["task"] for r in rows}):
+    for budget in budgets:
+      row: dict = {"task": task, "env_steps": budget}
+      for agent, risk in groups:
+        name = agent if risk == "neutral" else f"{agent}_{risk}"
+        values = runs_at(rows, task, agent, risk, budget)
+        mean, std = mean_std(values) if len(values) else (float("nan"), float("nan"))
+        row.update({f"{name}_mean": mean, f"{name}_std": std, f"{name}_seeds": len(values)})
+      values = reference_at(reference.get(task, []), budget)
+      mean, std = mean_std(values) if len(values) else (float("nan"), float("nan"))
+      row.update({"published_d4pg_mean": mean, "published_d4pg_std": std, "published_d4pg_seeds": len(values)})
+      table.append(row)
+  return table
+
+
+def markdown(table: list[dict]) -> str:
+  """The budget table in Markdown; a cell no seed reached is '-'."""
+  names = [k[:-len("_mean")] for k in table[0] if k.endswith("_mean")]
+  lines = ["| task | env steps | " + " | ".join(n.replace("_", " ") for n in names) + " |",
+           "|---|---|" + "---|" * len(names)]
+  for row in table:
+    cells = []
+    for n in names:
+      seeds = row[f"{n}_seeds"]
+      cells.append("-" if seeds == 0 else f"{row[f'{n}_mean']:.1f} ± {row[f'{n}_std']:.1f} ({seeds})")
+    lines.append(f"| {row['task']} | {row['env_steps'] // 1000}k | " + " | ".join(cells) + " |")
+  return "\n".join(lines) + "\n\n(mean ± std over seeds, number of seeds in brackets)\n"
+
+
+def plot(rows: list[dict], reference: dict, out_png: str, max_steps: Optional[int] = None) -> None:
+  """A panel per task: each agent's mean +- std over seeds, and the published D4PG curve (dashed) up to the runs'
+  furthest step (or ``max_steps``)."""
+  import matplotlib
+  matplotlib.use("Agg")
+  import matplotlib.pyplot as plt
+  tasks = sorted({r["task"] for r in rows})
+  fig, axes = plt.subplots(1, len(tasks), figsize=(4.2 * len(tasks), 3.6), squeeze=False)
+  for i, task in enumerate(tasks):
+    ax = axes[0, i]
+    task_rows = [r for r in rows if r["task"] == task]
+    limit = max_steps or max(r["env_steps"] for r in task_rows)
+    for k, (agent, risk) in enumerate(sorted({(r["agent"], r["risk"]) for r in task_rows})):
+      steps = sorted({r["env_steps"] for r in task_rows if (r["agent"], r["risk"]) == (agent, risk)})
+      stats = [(s, *mean_std(runs_at(rows, task, agent, risk, s)), len(runs_at(rows, task, agent, risk, s)))
+               for s in steps]
+      n_max = max(n for *_, n in stats)
+      x = np.array([s for s, *_ in stats])
+      mean, std = np.array([m for _, m, _, _ in stats]), np.array([d for _, _, d, _ in stats])
+      label = agent if risk == "neutral" else f"{agent} {risk}"
+      ax.plot(x, mean, color=f"C{k}", label=f"{label} ({n_max} seeds)")
+      ax.fill_between(x, mean - std, mean + std, color=f"C{k}", alpha=0.2)
+    if reference.get(task):
+      grid = np.linspace(0, limit, 51)
+      ref = [(s, reference_at(reference[task], s)) for s in grid]
+      ref = [(s, *mean_std(v)) for s, v in ref if len(v) > 1]
+      if ref:
+        x, mean, std = (np.array(c) for c in zip(*ref))
+        ax.plot(x, mean, "k--", label=f"published D4PG ({len(reference[task])} seeds)")
+        ax.fill_between(x, mean - std, mean + std, color="k", alpha=0.08)
+    ax.set_xlim(0, limit)
+    ax.set_title(task)
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("evaluation return")
+    ax.legend(fontsize=8)
+  fig.tight_layout()
+  tmp = out_png + ".tmp.png"
+  fig.savefig(tmp, dpi=100)
+  plt.close(fig)
+  os.replace(tmp, out_png)
+
+
+def write_csv(path: str, rows: list[dict]) -> None:
+  from sdpg_control.experiments import sweep
+  sweep.write_csv(path, rows)
+
+
+def main(argv):
+  del argv
+  from sdpg_control.experiments import sweep
+  if not os.path.isdir(FLAGS.sweep_dir):
+    raise app.UsageError(f"--sweep_dir={FLAGS.sweep_dir} is not a folder")
+  rows = read_runs(FLAGS.sweep_dir)
+  if not rows:
+    raise app.UsageError(f"no run with an eval.csv under --sweep_dir={FLAGS.sweep_dir}")
+  try:
+    budgets = [int(b) for b in FLAGS.budgets]
+  except ValueError:
+    raise app.UsageError(f"--budgets must be integers, got {FLAGS.budgets}")
+  reference = load_reference(FLAGS.reference)
+  os.makedirs(FLAGS.out_dir, exist_ok=True)
+  write_csv(os.path.join(FLAGS.out_dir, "evaluations.csv"), rows)
+  table = budget_table(rows, reference, budgets)
+  write_csv(os.path.join(FLAGS.out_dir, "budgets.csv"), table)
+  sweep.atomic_write(os.path.join(FLAGS.out_dir, "budgets.md"), markdown(table))
+  plot(rows, reference, os.path.join(FLAGS.out_dir, "learning_curves.png"))
+  for task in sorted({r["task"] for r in rows}):
+    os.makedirs(os.path.join(FLAGS.out_dir, "configs", task), exist_ok=True)
+    for run in sorted(os.listdir(os.path.join(FLAGS.sweep_dir, task))):
+      source = os.path.join(FLAGS.sweep_dir, task, run, "config.json")
+      if os.path.exists(source):
+        shutil.copyfile(source, os.path.join(FLAGS.out_dir, "configs", task, run + ".json"))
+  import jax
+  meta = {"command": "python benchmarks/learning.py --sweep_dir=" + FLAGS.sweep_dir, "date": time.strftime("%Y-%m-%d"),
+          "machine": f"{platform.machine()}, {os.cpu_count()} CPUs", "python": platform.python_version(),
+          "jax": jax.__version__, "reference": os.path.basename(FLAGS.reference),
+          "runs": len({(r["task"], r["agent"], r["risk"], r["seed"]) for r in rows})}
+  sweep.atomic_write(os.path.join(FLAGS.out_dir, "meta.json"), json.dumps(meta, indent=2) + "\n")
+  print(markdown(table))
+
+
+if __name__ == "__main__":
+  app.run(main)

@@ -1,0 +1,111 @@
+"""benchmarks/learning.py: the evaluation table and the published-curve interpolation, on a hand-made sweep."""
+import csv
+import gzip
+import importlib.util
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def load_module():
+  """benchmarks/learning.py as a module, loaded once (its absl flags can be defined only once per process)."""
+  if "learning_benchmark" not in sys.modules:
+    spec = importlib.util.spec_from_file_location("learning_benchmark",
+                                                  os.path.join(ROOT, "benchmarks", "learning.py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    sys.modules["learning_benchmark"] = module
+  return sys.modules["learning_benchmark"]
+
+
+HEADER = ["env_steps", "learner_steps", "episodes", "return_mean", "return_std", "return_min", "return_cvar_0.1"]
+
+
+def write_run(sweep_dir, task, run, returns):
+  """A run folder with an eval.csv at steps 0, 10, 20, ... (thousands) with the given mean returns."""
+  os.makedirs(os.path.join(sweep_dir, task, run))
+  with open(os.path.join(sweep_dir, task, run, "eval.csv"), "w", newline="") as f:
+    w = csv.writer(f)
+    w.writerow(HEADER)
+    for k, value in enumerate(returns):
+      w.writerow([10_000 * k, 1250 * k, 10, value, 1.0, value - 2, value - 2])
+  with open(os.path.join(sweep_dir, task, run, "config.json"), "w") as f:
+    json.dump({"task": task}, f)
+
+
+@pytest.fixture
+def sweep(tmp_path):
+  sweep_dir = str(tmp_path / "sweep")
+  # two sdpg seeds and one d4pg seed on walker_walk; sdpg seed 1 stopped at 10k
+  write_run(sweep_dir, "walker_walk", "sdpg_neutral_seed0", [10.0, 30.0, 50.0])
+  write_run(sweep_dir, "walker_walk", "sdpg_neutral_seed1", [12.0, 40.0])
+  write_run(sweep_dir, "walker_walk", "d4pg_neutral_seed0", [11.0, 20.0, 25.0])
+  os.makedirs(os.path.join(sweep_dir, "walker_walk", "not_a_run"))  # ignored: not <agent>_<risk>_seed<k>
+  reference = str(tmp_path / "ref.json.gz")
+  with gzip.open(reference, "wt") as f:
+    json.dump([{"task": "dmc_walker_walk", "method": "d4pg", "seed": 0, "xs": [5000, 15000, 25000], "ys": [0, 100, 300]},
+               {"task": "dmc_walker_walk", "method": "d4pg", "seed": 1, "xs": [6000, 14000], "ys": [10, 50]},
+               {"task": "dmc_cheetah_run", "method": "d4pg", "seed": 0, "xs": [1000], "ys": [5]}], f)
+  return sweep_dir, reference
+
+
+def test_reference_interpolation_by_hand(sweep):
+  learning = load_module()
+  ref = learning.load_reference(sweep[1])
+  assert sorted(ref) == ["cheetah_run", "walker_walk"]
+  # seed 0 at 10k: halfway between (5k, 0) and (15k, 100) -> 50; seed 1 at 10k: halfway between (6k, 10) and (14k, 50)
+  # -> 30. Mean 40, sample std sqrt(((50-40)^2 + (30-40)^2) / 1) = 14.142.
+  np.testing.assert_allclose(learning.reference_at(ref["walker_walk"], 10_000), [50.0, 30.0])
+  assert learning.mean_std([50.0, 30.0]) == pytest.approx((40.0, 14.1421356))
+  # at 20k seed 0 gives 200 (halfway 100 -> 300); seed 1's log ended at 14k, 6k before: within the 10k tolerance, so
+  # its last value 50 counts. At 30k seed 1 ended 16k before: not counted; seed 0 ended 5k before: 300.
+  np.testing.assert_allclose(learning.reference_at(ref["walker_walk"], 20_000), [200.0, 50.0])
+  np.testing.assert_allclose(learning.reference_at(ref["walker_walk"], 30_000), [300.0])
+  # before any log starts: no seed
+  assert len(learning.reference_at(ref["walker_walk"], 1_000)) == 0
+
+
+def test_budget_table_counts_only_seeds_that_reached_the_budget(sweep):
+  learning = load_module()
+  rows = learning.read_runs(sweep[0])
+  assert len(rows) == 3 + 2 + 3
+  table = learning.budget_table(rows, learning.load_reference(sweep[1]), [10_000, 20_000])
+  at_10k, at_20k = table
+  # 10k: sdpg seeds 30 and 40 -> 35 +- 7.071 (2 seeds); d4pg 20 (1 seed, std 0); published 40 +- 14.142 (2 seeds)
+  assert (at_10k["sdpg_mean"], at_10k["sdpg_seeds"]) == (35.0, 2)
+  assert at_10k["sdpg_std"] == pytest.approx(7.0710678)
+  assert (at_10k["d4pg_mean"], at_10k["d4pg_std"], at_10k["d4pg_seeds"]) == (20.0, 0.0, 1)
+  assert at_10k["published_d4pg_mean"] == pytest.approx(40.0)
+  # 20k: only sdpg seed 0 got there (50); published (200 + 50) / 2 = 125
+  assert (at_20k["sdpg_mean"], at_20k["sdpg_seeds"]) == (50.0, 1)
+  assert at_20k["published_d4pg_mean"] == pytest.approx(125.0)
+  text = learning.markdown(table)
+  assert "| walker_walk | 10k | 20.0 ± 0.0 (1) | 35.0 ± 7.1 (2) | 40.0 ± 14.1 (2) |" in text
+
+
+def test_cli_writes_every_result(sweep, tmp_path):
+  out = str(tmp_path / "out")
+  result = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks", "learning.py"), f"--sweep_dir={sweep[0]}",
+                           f"--out_dir={out}", f"--reference={sweep[1]}", "--budgets=10000,30000"],
+                          capture_output=True, text=True, cwd=ROOT)
+  assert result.returncode == 0, result.stderr
+  for name in ("evaluations.csv", "budgets.csv", "budgets.md", "learning_curves.png", "meta.json",
+               "configs/walker_walk/sdpg_neutral_seed0.json"):
+    assert os.path.exists(os.path.join(out, name)), name
+  with open(os.path.join(out, "evaluations.csv")) as f:
+    assert len(list(csv.DictReader(f))) == 8
+  with open(os.path.join(out, "budgets.md")) as f:
+    assert "| walker_walk | 30k | - | - | 300.0 ± 0.0 (1) |" in f.read()  # nobody reached 30k
+
+
+def test_cli_rejects_a_missing_sweep(tmp_path):
+  result = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks", "learning.py"),
+                           f"--sweep_dir={tmp_path / 'nothing'}"], capture_output=True, text=True, cwd=ROOT)
+  assert result.returncode != 0
+  assert "is not a folder" in result.stderr
