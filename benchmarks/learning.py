@@ -138,6 +138,7 @@ def plot(rows: list[dict], reference: dict, out_png: str, max_steps: Optional[in
   import matplotlib
   matplotlib.use("Agg")
   import matplotlib.pyplot as plt
+  from sdpg_control.experiments import sweep
   tasks = sorted({r["task"] for r in rows})
   fig, axes = plt.subplots(1, len(tasks), figsize=(4.2 * len(tasks), 3.6), squeeze=False)
   for i, task in enumerate(tasks):
@@ -163,20 +164,8 @@ def plot(rows: list[dict], reference: dict, out_png: str, max_steps: Optional[in
         ax.plot(x, mean, "k--", label=f"published D4PG ({len(reference[task])} seeds)")
         ax.fill_between(x, mean - std, mean + std, color="k", alpha=0.08)
     ax.set_xlim(0, limit)
-    ax.set_title(task)
-    ax.set_xlabel("environment steps")
-    ax.set_ylabel("evaluation return")
-    ax.legend(fontsize=8)
-  fig.tight_layout()
-  tmp = out_png + ".tmp.png"
-  fig.savefig(tmp, dpi=100)
-  plt.close(fig)
-  os.replace(tmp, out_png)
-
-
-def write_csv(path: str, rows: list[dict]) -> None:
-  from sdpg_control.experiments import sweep
-  sweep.write_csv(path, rows)
+    sweep.label_return_panel(ax, task)
+  sweep.save_figure(fig, out_png)
 
 
 def main(argv):
@@ -193,9 +182,9 @@ def main(argv):
     raise app.UsageError(f"--budgets must be integers, got {FLAGS.budgets}")
   reference = load_reference(FLAGS.reference)
   os.makedirs(FLAGS.out_dir, exist_ok=True)
-  write_csv(os.path.join(FLAGS.out_dir, "evaluations.csv"), rows)
+  sweep.write_csv(os.path.join(FLAGS.out_dir, "evaluations.csv"), rows)
   table = budget_table(rows, reference, budgets)
-  write_csv(os.path.join(FLAGS.out_dir, "budgets.csv"), table)
+  sweep.write_csv(os.path.join(FLAGS.out_dir, "budgets.csv"), table)
   sweep.atomic_write(os.path.join(FLAGS.out_dir, "budgets.md"), markdown(table))
   plot(rows, reference, os.path.join(FLAGS.out_dir, "learning_curves.png"))
   for task in sorted({r["task"] for r in rows}):

@@ -191,10 +191,21 @@ def plot_curves(groups: dict, out_png: str) -> None:
       mean, std = values.mean(0), (values.std(0, ddof=1) if len(values) > 1 else np.zeros_like(values[0]))
       ax.plot(steps, mean, color=f"C{k}", label=f"{agent} {risk_spec} ({len(members)} seeds)")
       ax.fill_between(steps, mean - std, mean + std, color=f"C{k}", alpha=0.2)
-    ax.set_title(task)
-    ax.set_xlabel("environment steps")
-    ax.set_ylabel("evaluation return")
-    ax.legend(fontsize=8)
+    label_return_panel(ax, task)
+  save_figure(fig, out_png)
+
+
+def label_return_panel(ax, title: str) -> None:
+  """Title, axis labels and legend of an evaluation-return-against-env-steps panel."""
+  ax.set_title(title)
+  ax.set_xlabel("environment steps")
+  ax.set_ylabel("evaluation return")
+  ax.legend(fontsize=8)
+
+
+def save_figure(fig, out_png: str) -> None:
+  """Lays out, writes (atomically) and closes a matplotlib figure."""
+  import matplotlib.pyplot as plt
   fig.tight_layout()
   tmp = out_png + ".tmp.png"
   fig.savefig(tmp, dpi=100)
