@@ -12,7 +12,8 @@ writes to ``--out_dir``:
 - ``budgets.csv`` / ``budgets.md``: at each budget (100k, 250k, 500k env steps) the mean +- std over seeds of each
   agent's evaluation return at that step, with the number of seeds that reached it, and the published D4PG's;
 - ``learning_curves.png``: a panel per task, mean +- std over seeds per agent, the published D4PG curve dashed;
-- ``configs/<task>/<run>.json``: each run's config.json, so the table's settings are on record.
+- ``runs/<task>/<run>/``: each run's raw outputs (config.json, eval.csv, train.csv, learner.csv and, once finished,
+  eval_report.json), without its checkpoints.
 
 The published curves are logged at irregular steps per seed; a seed's value at step x is the linear interpolation
 between its two logged points around x (a seed whose log starts after x, or ends more than 10k steps before it, does
@@ -32,6 +33,7 @@ import numpy as np
 from absl import app, flags
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+RAW_FILES = ("config.json", "eval.csv", "train.csv", "learner.csv", "eval_report.json")  # copied per run
 RUN_NAME = re.compile(r"^(?P<agent>[a-z0-9]+)_(?P<risk>.+)_seed(?P<seed>\d+)$")
 
 FLAGS = flags.FLAGS
@@ -187,12 +189,12 @@ def main(argv):
   sweep.write_csv(os.path.join(FLAGS.out_dir, "budgets.csv"), table)
   sweep.atomic_write(os.path.join(FLAGS.out_dir, "budgets.md"), markdown(table))
   plot(rows, reference, os.path.join(FLAGS.out_dir, "learning_curves.png"))
-  for task in sorted({r["task"] for r in rows}):
-    os.makedirs(os.path.join(FLAGS.out_dir, "configs", task), exist_ok=True)
-    for run in sorted(os.listdir(os.path.join(FLAGS.sweep_dir, task))):
-      source = os.path.join(FLAGS.sweep_dir, task, run, "config.json")
+  for task, run in sorted({(r["task"], f"{r['agent']}_{r['risk']}_seed{r['seed']}") for r in rows}):
+    os.makedirs(os.path.join(FLAGS.out_dir, "runs", task, run), exist_ok=True)
+    for name in RAW_FILES:
+      source = os.path.join(FLAGS.sweep_dir, task, run, name)
       if os.path.exists(source):
-        shutil.copyfile(source, os.path.join(FLAGS.out_dir, "configs", task, run + ".json"))
+        shutil.copyfile(source, os.path.join(FLAGS.out_dir, "runs", task, run, name))
   import jax
   meta = {"command": "python benchmarks/learning.py --sweep_dir=" + FLAGS.sweep_dir, "date": time.strftime("%Y-%m-%d"),
           "machine": f"{platform.machine()}, {os.cpu_count()} CPUs", "python": platform.python_version(),

@@ -96,7 +96,8 @@ def test_cli_writes_every_result(sweep, tmp_path):
                           capture_output=True, text=True, cwd=ROOT)
   assert result.returncode == 0, result.stderr
   for name in ("evaluations.csv", "budgets.csv", "budgets.md", "learning_curves.png", "meta.json",
-               "configs/walker_walk/sdpg_neutral_seed0.json"):
+               "runs/walker_walk/sdpg_neutral_seed0/config.json",
+               "runs/walker_walk/sdpg_neutral_seed0/eval.csv"):
     assert os.path.exists(os.path.join(out, name)), name
   with open(os.path.join(out, "evaluations.csv")) as f:
     assert len(list(csv.DictReader(f))) == 8
