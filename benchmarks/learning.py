@@ -10,7 +10,8 @@ writes to ``--out_dir``:
 - ``evaluations.csv``: every evaluation point of every run (task, agent, risk, seed, env_steps, learner_steps,
   return_mean, return_std, return_cvar_0.1);
 - ``budgets.csv`` / ``budgets.md``: at each budget (100k, 250k, 500k env steps) the mean +- std over seeds of each
-  agent's evaluation return at that step, with the number of seeds that reached it, and the published D4PG's;
+  agent's evaluation return at that step and of its mean evaluation return up to it (the area under the curve, for
+  sample efficiency), with the number of seeds that reached it, and the published D4PG's return at that step;
 - ``learning_curves.png``: a panel per task, mean +- std over seeds per agent, the published D4PG curve dashed;
 - ``runs/<task>/<run>/``: each run's raw outputs (config.json, eval.csv, train.csv, learner.csv and, once finished,
   eval_report.json), without its checkpoints.
@@ -101,8 +102,20 @@ def runs_at(rows: list[dict], task: str, agent: str, risk: str, step: int) -> np
                      == (task, agent, risk, step)], np.float64)
 
 
+def runs_auc(rows: list[dict], task: str, agent: str, risk: str, step: int) -> np.ndarray:
+  """Per seed that reached ``step``: the mean evaluation return over its evaluations at 0 < env steps <= ``step``
+  (the area under its learning curve per step, a measure of sample efficiency): shape [S']."""
+  values = []
+  for seed in sorted({r["seed"] for r in rows if (r["task"], r["agent"], r["risk"]) == (task, agent, risk)}):
+    curve = [r for r in rows if (r["task"], r["agent"], r["risk"], r["seed"]) == (task, agent, risk, seed)]
+    if any(r["env_steps"] == step for r in curve):
+      values.append(np.mean([r["return_mean"] for r in curve if 0 < r["env_steps"] <= step]))
+  return np.asarray(values, np.float64)
+
+
 def budget_table(rows: list[dict], reference: dict, budgets: list[int]) -> list[dict]:
-  """One row per task x budget: each agent's mean, std and seeds at that step, and the published D4PG's."""
+  """One row per task x budget: each agent's mean, std and seeds at that step and of its area under the curve up to
+  it (:func:`runs_auc`), and the published D4PG's return at that step."""
   groups = sorted({(r["agent"], r["risk"]) for r in rows})
   table = []
   for task in sorted({r["task"] for r in rows}):
@@ -113,6 +126,9 @@ def budget_table(rows: list[dict], reference: dict, budgets: list[int]) -> list[
         values = runs_at(rows, task, agent, risk, budget)
         mean, std = mean_std(values) if len(values) else (float("nan"), float("nan"))
         row.update({f"{name}_mean": mean, f"{name}_std": std, f"{name}_seeds": len(values)})
+        auc = runs_auc(rows, task, agent, risk, budget)
+        mean, std = mean_std(auc) if len(auc) else (float("nan"), float("nan"))
+        row.update({f"{name}_auc_mean": mean, f"{name}_auc_std": std, f"{name}_auc_seeds": len(auc)})
       values = reference_at(reference.get(task, []), budget)
       mean, std = mean_std(values) if len(values) else (float("nan"), float("nan"))
       row.update({"published_d4pg_mean": mean, "published_d4pg_std": std, "published_d4pg_seeds": len(values)})
@@ -131,7 +147,8 @@ def markdown(table: list[dict]) -> str:
       seeds = row[f"{n}_seeds"]
       cells.append("-" if seeds == 0 else f"{row[f'{n}_mean']:.1f} ± {row[f'{n}_std']:.1f} ({seeds})")
     lines.append(f"| {row['task']} | {row['env_steps'] // 1000}k | " + " | ".join(cells) + " |")
-  return "\n".join(lines) + "\n\n(mean ± std over seeds, number of seeds in brackets)\n"
+  return "\n".join(lines) + ("\n\n(mean ± std over seeds, number of seeds in brackets; 'auc': the mean evaluation "
+                             "return over a run's evaluations from 10k steps up to the budget)\n")
 
 
 def plot(rows: list[dict], reference: dict, out_png: str, max_steps: Optional[int] = None) -> None:

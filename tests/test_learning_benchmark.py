@@ -85,8 +85,14 @@ def test_budget_table_counts_only_seeds_that_reached_the_budget(sweep):
   # 20k: only sdpg seed 0 got there (50); published (200 + 50) / 2 = 125
   assert (at_20k["sdpg_mean"], at_20k["sdpg_seeds"]) == (50.0, 1)
   assert at_20k["published_d4pg_mean"] == pytest.approx(125.0)
+  # area under the curve: the mean over a seed's evaluations at 0 < steps <= budget. At 10k it is the 10k value; at
+  # 20k sdpg seed 0 gives (30 + 50) / 2 = 40, d4pg seed 0 (20 + 25) / 2 = 22.5.
+  assert (at_10k["sdpg_auc_mean"], at_10k["sdpg_auc_seeds"]) == (35.0, 2)
+  assert (at_20k["sdpg_auc_mean"], at_20k["sdpg_auc_seeds"]) == (40.0, 1)
+  assert at_20k["d4pg_auc_mean"] == 22.5
   text = learning.markdown(table)
-  assert "| walker_walk | 10k | 20.0 ± 0.0 (1) | 35.0 ± 7.1 (2) | 40.0 ± 14.1 (2) |" in text
+  assert ("| walker_walk | 10k | 20.0 ± 0.0 (1) | 20.0 ± 0.0 (1) | 35.0 ± 7.1 (2) | 35.0 ± 7.1 (2) | "
+          "40.0 ± 14.1 (2) |") in text
 
 
 def test_cli_writes_every_result(sweep, tmp_path):
@@ -102,7 +108,7 @@ def test_cli_writes_every_result(sweep, tmp_path):
   with open(os.path.join(out, "evaluations.csv")) as f:
     assert len(list(csv.DictReader(f))) == 8
   with open(os.path.join(out, "budgets.md")) as f:
-    assert "| walker_walk | 30k | - | - | 300.0 ± 0.0 (1) |" in f.read()  # nobody reached 30k
+    assert "| walker_walk | 30k | - | - | - | - | 300.0 ± 0.0 (1) |" in f.read()  # nobody reached 30k
 
 
 def test_cli_rejects_a_missing_sweep(tmp_path):
