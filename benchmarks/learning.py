@@ -187,6 +187,28 @@ def plot(rows: list[dict], reference: dict, out_png: str, max_steps: Optional[in
   sweep.save_figure(fig, out_png)
 
 
+def loop_timing(sweep_dir: str, rows: list[dict]) -> dict:
+  """Per agent, from the runs' train.csv: milliseconds per learner update and per env step of environment + acting
+  (as the runs measured them, inside the training loop)."""
+  totals: dict = {}
+  for task, agent, risk_spec, seed in sorted({(r["task"], r["agent"], r["risk"], r["seed"]) for r in rows}):
+    path = os.path.join(sweep_dir, task, f"{agent}_{risk_spec}_seed{seed}", "train.csv")
+    if not os.path.exists(path):
+      continue
+    with open(path, newline="") as f:
+      episodes = list(csv.DictReader(f))
+    if not episodes:
+      continue
+    t = totals.setdefault(agent, {"update_s": 0.0, "updates": 0, "env_act_s": 0.0, "env_steps": 0})
+    t["update_s"] += sum(float(e["update_seconds"]) for e in episodes)
+    t["env_act_s"] += sum(float(e["env_seconds"]) + float(e["actor_seconds"]) for e in episodes)
+    t["updates"] += int(episodes[-1]["learner_steps"])
+    t["env_steps"] += int(episodes[-1]["env_steps"])
+  return {agent: {"ms_per_update": 1e3 * t["update_s"] / max(t["updates"], 1),
+                  "ms_per_env_step_env_and_acting": 1e3 * t["env_act_s"] / max(t["env_steps"], 1)}
+          for agent, t in totals.items()}
+
+
 def main(argv):
   del argv
   from sdpg_control.experiments import sweep
@@ -213,10 +235,11 @@ def main(argv):
       if os.path.exists(source):
         shutil.copyfile(source, os.path.join(FLAGS.out_dir, "runs", task, run, name))
   import jax
+  timing = loop_timing(FLAGS.sweep_dir, rows)
   meta = {"command": "python benchmarks/learning.py --sweep_dir=" + FLAGS.sweep_dir, "date": time.strftime("%Y-%m-%d"),
           "machine": f"{platform.machine()}, {os.cpu_count()} CPUs", "python": platform.python_version(),
           "jax": jax.__version__, "reference": os.path.basename(FLAGS.reference),
-          "runs": len({(r["task"], r["agent"], r["risk"], r["seed"]) for r in rows})}
+          "runs": len({(r["task"], r["agent"], r["risk"], r["seed"]) for r in rows}), "loop_timing": timing}
   sweep.atomic_write(os.path.join(FLAGS.out_dir, "meta.json"), json.dumps(meta, indent=2) + "\n")
   print(markdown(table))
 

@@ -3,8 +3,8 @@
 #   .venv/bin/python launch/sweep.py --sweep_dir=runs/learning --grid=benchmarks/learning_grid.yaml
 #   .venv/bin/python benchmarks/learning.py --sweep_dir=runs/learning --out_dir=benchmarks/results/learning
 # Replay ratio: 0.125 updates per env step (Acme's D4PG default, samples_per_insert = 32 at batch 256), not the
-# paper's 1 update per step: at 1 update per step the 24 runs take about 10 hours on the 2-core machine this was run
-# on, at 0.125 about 2. Evaluation: 10 deterministic episodes every 10k env steps (and at step 0).
+# paper's 1 update per step: at 1 update per step the 24 runs would take about 11 hours on the 2-core machine this
+# was run on, at 0.125 they took 1 h 57 min. Evaluation: 10 deterministic episodes every 10k env steps (and at step 0).
 # Resumable: run the same command again to continue; a larger --num_steps extends finished trials.
 tasks: [walker_walk, cartpole_swingup, reacher_easy, cheetah_run]
 agents: [sdpg, d4pg]

@@ -116,3 +116,19 @@ def test_cli_rejects_a_missing_sweep(tmp_path):
                            f"--sweep_dir={tmp_path / 'nothing'}"], capture_output=True, text=True, cwd=ROOT)
   assert result.returncode != 0
   assert "is not a folder" in result.stderr
+
+
+def test_loop_timing_from_train_csv(sweep):
+  learning = load_module()
+  path = os.path.join(sweep[0], "walker_walk", "sdpg_neutral_seed0", "train.csv")
+  with open(path, "w", newline="") as f:
+    w = csv.writer(f)
+    w.writerow(["env_steps", "learner_steps", "update_seconds", "env_seconds", "actor_seconds"])
+    w.writerow([1000, 40, 1.0, 0.5, 0.25])
+    w.writerow([2000, 100, 2.0, 0.5, 0.25])
+  timing = learning.loop_timing(sweep[0], learning.read_runs(sweep[0]))
+  # (1.0 + 2.0) s / 100 updates = 30 ms; (0.5 + 0.25) * 2 s / 2000 steps = 0.75 ms. Runs without train.csv are skipped.
+  assert list(timing) == ["sdpg"]
+  assert timing["sdpg"]["ms_per_update"] == pytest.approx(30.0)
+  assert timing["sdpg"]["ms_per_env_step_env_and_acting"] == pytest.approx(0.75)
+
