@@ -28,14 +28,13 @@ import platform
 import re
 import shutil
 import time
-from typing import Optional
 
 import numpy as np
 from absl import app, flags
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 RAW_FILES = ("config.json", "eval.csv", "train.csv", "learner.csv", "eval_report.json")  # copied per run
-RUN_NAME = re.compile(r"^(?P<agent>[a-z0-9]+)_(?P<risk>.+)_seed(?P<seed>\d+)$")
+RUN_NAME = re.compile(r"^(?P<agent>[a-z0-9]+)_(?P<risk>.+)_seed(?P<seed>\d+)$")  # the inverse of sweep.run_name
 
 FLAGS = flags.FLAGS
 flags.DEFINE_string("sweep_dir", "runs/learning", "The sweep's folder (<task>/<agent>_<risk>_seed<k>/eval.csv).")
@@ -91,8 +90,10 @@ def reference_at(seeds: list[tuple[np.ndarray, np.ndarray]], step: float) -> np.
 
 
 def mean_std(values: np.ndarray) -> tuple[float, float]:
-  """Mean and sample standard deviation (ddof 1; 0 for a single value) of ``values`` [S]."""
+  """Mean and sample standard deviation (ddof 1; 0 for a single value; both NaN for none) of ``values`` [S]."""
   values = np.asarray(values, np.float64)
+  if len(values) == 0:
+    return float("nan"), float("nan")
   return float(values.mean()), (float(values.std(ddof=1)) if len(values) > 1 else 0.0)
 
 
@@ -123,17 +124,17 @@ def budget_table(rows: list[dict], reference: dict, budgets: list[int]) -> list[
       row: dict = {"task": task, "env_steps": budget}
       for agent, risk in groups:
         name = agent if risk == "neutral" else f"{agent}_{risk}"
-        values = runs_at(rows, task, agent, risk, budget)
-        mean, std = mean_std(values) if len(values) else (float("nan"), float("nan"))
-        row.update({f"{name}_mean": mean, f"{name}_std": std, f"{name}_seeds": len(values)})
-        auc = runs_auc(rows, task, agent, risk, budget)
-        mean, std = mean_std(auc) if len(auc) else (float("nan"), float("nan"))
-        row.update({f"{name}_auc_mean": mean, f"{name}_auc_std": std, f"{name}_auc_seeds": len(auc)})
-      values = reference_at(reference.get(task, []), budget)
-      mean, std = mean_std(values) if len(values) else (float("nan"), float("nan"))
-      row.update({"published_d4pg_mean": mean, "published_d4pg_std": std, "published_d4pg_seeds": len(values)})
+        for column, values in ((name, runs_at(rows, task, agent, risk, budget)),
+                               (f"{name}_auc", runs_auc(rows, task, agent, risk, budget))):
+          row.update(_cell(column, values))
+      row.update(_cell("published_d4pg", reference_at(reference.get(task, []), budget)))
       table.append(row)
   return table
+
+
+def _cell(column: str, values: np.ndarray) -> dict:
+  mean, std = mean_std(values)
+  return {f"{column}_mean": mean, f"{column}_std": std, f"{column}_seeds": len(values)}
 
 
 def markdown(table: list[dict]) -> str:
@@ -151,9 +152,9 @@ def markdown(table: list[dict]) -> str:
                              "return over a run's evaluations from 10k steps up to the budget)\n")
 
 
-def plot(rows: list[dict], reference: dict, out_png: str, max_steps: Optional[int] = None) -> None:
+def plot(rows: list[dict], reference: dict, out_png: str) -> None:
   """A panel per task: each agent's mean +- std over seeds, and the published D4PG curve (dashed) up to the runs'
-  furthest step (or ``max_steps``)."""
+  furthest step."""
   import matplotlib
   matplotlib.use("Agg")
   import matplotlib.pyplot as plt
@@ -163,14 +164,13 @@ def plot(rows: list[dict], reference: dict, out_png: str, max_steps: Optional[in
   for i, task in enumerate(tasks):
     ax = axes[0, i]
     task_rows = [r for r in rows if r["task"] == task]
-    limit = max_steps or max(r["env_steps"] for r in task_rows)
+    limit = max(r["env_steps"] for r in task_rows)
     for k, (agent, risk) in enumerate(sorted({(r["agent"], r["risk"]) for r in task_rows})):
       steps = sorted({r["env_steps"] for r in task_rows if (r["agent"], r["risk"]) == (agent, risk)})
-      stats = [(s, *mean_std(runs_at(rows, task, agent, risk, s)), len(runs_at(rows, task, agent, risk, s)))
-               for s in steps]
-      n_max = max(n for *_, n in stats)
-      x = np.array([s for s, *_ in stats])
-      mean, std = np.array([m for _, m, _, _ in stats]), np.array([d for _, _, d, _ in stats])
+      per_step = [runs_at(rows, task, agent, risk, s) for s in steps]
+      n_max = max(len(v) for v in per_step)
+      x = np.array(steps)
+      mean, std = (np.array(c) for c in zip(*(mean_std(v) for v in per_step)))
       label = agent if risk == "neutral" else f"{agent} {risk}"
       ax.plot(x, mean, color=f"C{k}", label=f"{label} ({n_max} seeds)")
       ax.fill_between(x, mean - std, mean + std, color=f"C{k}", alpha=0.2)
@@ -190,9 +190,10 @@ def plot(rows: list[dict], reference: dict, out_png: str, max_steps: Optional[in
 def loop_timing(sweep_dir: str, rows: list[dict]) -> dict:
   """Per agent, from the runs' train.csv: milliseconds per learner update and per env step of environment + acting
   (as the runs measured them, inside the training loop)."""
+  from sdpg_control.experiments import sweep
   totals: dict = {}
   for task, agent, risk_spec, seed in sorted({(r["task"], r["agent"], r["risk"], r["seed"]) for r in rows}):
-    path = os.path.join(sweep_dir, task, f"{agent}_{risk_spec}_seed{seed}", "train.csv")
+    path = os.path.join(sweep_dir, task, sweep.run_name(agent, risk_spec, seed), "train.csv")
     if not os.path.exists(path):
       continue
     with open(path, newline="") as f:
@@ -228,7 +229,7 @@ def main(argv):
   sweep.write_csv(os.path.join(FLAGS.out_dir, "budgets.csv"), table)
   sweep.atomic_write(os.path.join(FLAGS.out_dir, "budgets.md"), markdown(table))
   plot(rows, reference, os.path.join(FLAGS.out_dir, "learning_curves.png"))
-  for task, run in sorted({(r["task"], f"{r['agent']}_{r['risk']}_seed{r['seed']}") for r in rows}):
+  for task, run in sorted({(r["task"], sweep.run_name(r["agent"], r["risk"], r["seed"])) for r in rows}):
     os.makedirs(os.path.join(FLAGS.out_dir, "runs", task, run), exist_ok=True)
     for name in RAW_FILES:
       source = os.path.join(FLAGS.sweep_dir, task, run, name)

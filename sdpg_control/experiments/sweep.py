@@ -42,11 +42,16 @@ class Trial:
   @property
   def name(self) -> str:
     e = self.experiment
-    return f"{e.task}/{e.agent}_{e.risk}_seed{e.seed}"
+    return f"{e.task}/{run_name(e.agent, e.risk, e.seed)}"
+
+
+def run_name(agent: str, risk_spec, seed: int) -> str:
+  """A trial's folder name inside its task's folder: ``<agent>_<risk>_seed<k>``."""
+  return f"{agent}_{risk_spec}_seed{seed}"
 
 
 def trial_dir(sweep_dir: str, experiment: ExperimentConfig) -> str:
-  return os.path.join(sweep_dir, experiment.task, f"{experiment.agent}_{experiment.risk}_seed{experiment.seed}")
+  return os.path.join(sweep_dir, experiment.task, run_name(experiment.agent, experiment.risk, experiment.seed))
 
 
 def finished_steps(workdir: str) -> int:
