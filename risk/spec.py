@@ -115,6 +115,8 @@ class RiskMeasure:
 
 @functools.partial(jax.jit, static_argnums=0)
 def _from_samples(measure: RiskMeasure, z):
+  if measure.is_neutral:  # the mean, without ranking the samples (the distortion path would rank them)
+    return measures.mean(z)
   if measure._g is not None:
     return measures.distorted_from_samples(z, measure._g)
   return measure._moment(z, None)
@@ -122,6 +124,8 @@ def _from_samples(measure: RiskMeasure, z):
 
 @functools.partial(jax.jit, static_argnums=0)
 def _from_quantiles(measure: RiskMeasure, q):
+  if measure.is_neutral:
+    return measures.mean(q)
   if measure._g is not None:
     return measures.distorted_from_quantiles(q, measure._g)
   return measure._moment(q, None)
@@ -129,6 +133,8 @@ def _from_quantiles(measure: RiskMeasure, q):
 
 @functools.partial(jax.jit, static_argnums=0)
 def _from_categorical(measure: RiskMeasure, probs, atoms):
+  if measure.is_neutral:  # sum_k p_k atoms_k, without the CDF differences of the distortion path
+    return measures.mean(atoms, probs)
   if measure._g is not None:
     return measures.distorted_from_categorical(probs, atoms, measure._g)
   return measure._moment(atoms, probs)

@@ -94,6 +94,11 @@ def test_neutral_settings_equal_the_mean(spec):
   m = risk.parse(spec)
   assert m.is_neutral and not m.is_risk_averse
   np.testing.assert_allclose(m.from_samples(z), 7.0, rtol=1e-5)
+  # The neutral settings take the mean's shortcut; their distortions (where they have one) agree with it.
+  if m._g is not None:
+    np.testing.assert_allclose(risk.measures.distorted_from_samples(z, m._g), 7.0, rtol=1e-5)
+    atoms, probs = jnp.sort(z), jnp.full(200, 1 / 200)
+    np.testing.assert_allclose(risk.measures.distorted_from_categorical(probs, atoms, m._g), 7.0, rtol=1e-5)
 
 
 def test_var_above_its_level_does_not_see_the_tail():

@@ -45,39 +45,41 @@ def test_loss_ignores_the_order_of_generated_samples():
   assert bool(jnp.all(jnp.diff(ranked, axis=-1) < 0))  # targets far above: grad -tau_hat_i / n, steeper with rank
 
 
-def test_sorted_head_equals_dense_head_values_and_gradients():
-  b, n, h = 16, 51, 64
-  keys = jax.random.split(jax.random.PRNGKey(4), 5)
+@pytest.mark.parametrize("b, n, d, h", [(16, 51, 1, 64), (13, 7, 3, 20), (5, 9, 1, 12)])
+def test_chunked_head_equals_autodiff_reference_values_and_gradients(b, n, d, h):
+  # 16 = two chunks of 8; 13 and 5 are not multiples of the chunk (padded rows must not leak into values or grads).
+  assert networks_lib.HEAD_CHUNK == 8
+  keys = jax.random.split(jax.random.PRNGKey(b), 5)
   base = jax.random.normal(keys[0], (b, h))
-  w_q = jax.random.normal(keys[1], (h,)).at[:3].set(0.0)  # include units that ignore the noise
+  w_q = jax.random.normal(keys[1], (d, h)).at[:, :3].set(0.0)  # include units that ignore the noise
   w_out = jax.random.normal(keys[2], (h,))
-  q = jnp.sort(jax.random.normal(keys[3], (b, n)), axis=-1)
+  q = jax.random.normal(keys[3], (b, n, d))
   g = jax.random.normal(keys[4], (b, n))
-  dense = lambda base, w_q, w_out: networks_lib.generator_head_reference(base, q[..., None], w_q[None], w_out, 0.7)
-  fast = lambda base, w_q, w_out: networks_lib.generator_head_sorted(base, q, w_q, w_out, 0.7)
-  custom = lambda base, w_q, w_out: networks_lib.generator_head(base, q[..., None], w_q[None], w_out, 0.7)
-  np.testing.assert_allclose(fast(base, w_q, w_out), dense(base, w_q, w_out), rtol=1e-5, atol=1e-5)
-  ref = jax.grad(lambda *a: jnp.sum(g * dense(*a)), argnums=(0, 1, 2))(base, w_q, w_out)
-  for fn in (fast, custom):
-    got = jax.grad(lambda *a: jnp.sum(g * fn(*a)), argnums=(0, 1, 2))(base, w_q, w_out)
-    for x, y in zip(got, ref):
-      np.testing.assert_allclose(x, y, rtol=1e-4, atol=1e-4)
+  ref = lambda base, w_q, w_out, b_out: networks_lib.generator_head_reference(base, q, w_q, w_out, b_out)
+  fast = lambda base, w_q, w_out, b_out: networks_lib.generator_head(base, q, w_q, w_out, b_out)
+  np.testing.assert_allclose(fast(base, w_q, w_out, 0.7), ref(base, w_q, w_out, 0.7), rtol=1e-5, atol=1e-5)
+  want = jax.grad(lambda *a: jnp.sum(g * ref(*a)), argnums=(0, 1, 2, 3))(base, w_q, w_out, 0.7)
+  got = jax.grad(lambda *a: jnp.sum(g * fast(*a)), argnums=(0, 1, 2, 3))(base, w_q, w_out, 0.7)
+  for x, y in zip(got, want):
+    np.testing.assert_allclose(x, y, rtol=1e-4, atol=1e-4)
 
 
 TINY = SDPGConfig(policy_hidden_sizes=(16, 16), critic_hidden_sizes=(16, 12), num_samples=7, batch_size=8)
 
 
-def test_generator_samples_depend_on_noise_and_paths_agree():
+def test_generator_samples_depend_on_noise_one_sample_per_noise_value():
   spec = agent_testing.fake_spec()
   nets = networks_lib.make_networks(spec, TINY)
   params = nets.critic_init(jax.random.PRNGKey(0))
   batch = agent_testing.random_transitions(spec, 4)
-  q1 = jnp.sort(jax.random.normal(jax.random.PRNGKey(1), (4, 7, 1)), axis=1)
-  q2 = jnp.sort(jax.random.normal(jax.random.PRNGKey(2), (4, 7, 1)), axis=1)
+  q1 = jax.random.normal(jax.random.PRNGKey(1), (4, 7, 1))
+  q2 = jax.random.normal(jax.random.PRNGKey(2), (4, 7, 1))
   z1 = nets.critic_apply(params, batch.observation, batch.action, q1)
   assert not np.allclose(z1, nets.critic_apply(params, batch.observation, batch.action, q2))
-  np.testing.assert_allclose(nets.critic_apply(params, batch.observation, batch.action, q1, True), z1, rtol=1e-5,
-                             atol=1e-6)
+  # Sample j is a function of noise value j alone: permuting the noise permutes the samples the same way.
+  perm = np.array([3, 0, 6, 1, 5, 2, 4])
+  np.testing.assert_allclose(nets.critic_apply(params, batch.observation, batch.action, q1[:, perm]), z1[:, perm],
+                             rtol=1e-5, atol=1e-6)
 
 
 @pytest.mark.parametrize("overrides", [{}, {"noise_layer": 1}, {"noise_mode": "concat"}, {"normalization": "layernorm"},
@@ -112,7 +114,7 @@ def test_actor_gradient_uses_the_risk_measure():
   # Skew the generator: a large weight on the noise makes the spread (and the tail) depend on the action.
   critic_params["~"]["critic_2q_w"] = critic_params["~"]["critic_2q_w"] * 10.0
   o = agent_testing.random_transitions(spec, 16).observation
-  q = jnp.sort(jax.random.normal(jax.random.PRNGKey(2), (16, 7, 1)), axis=1)
+  q = jax.random.normal(jax.random.PRNGKey(2), (16, 7, 1))
   grads = {}
   for name in ("neutral", "cvar0.1"):
     actor = losses.make_losses(nets, TINY, risk.parse(name)).actor
@@ -128,9 +130,9 @@ def test_arbitrary_resolution_and_noise_sampler():
   batch = agent_testing.random_transitions(spec, 3)
   z = generate_return_samples(nets, params, batch.observation, batch.action, seed=0, num_samples=200)
   assert z.shape == (3, 200) and bool(jnp.all(jnp.diff(z, axis=-1) >= 0))
-  sampler = NoiseSampler(0, 4, 9, 1, sort=True)
+  sampler = NoiseSampler(0, 4, 9, 1)
   q = sampler()
-  assert q.shape == (3, 4, 9, 1) and np.all(np.diff(q, axis=2) >= 0)
+  assert q.shape == (3, 4, 9, 1) and q.dtype == np.float32
   state = sampler.save()
   nxt = sampler()
   sampler.restore(state)

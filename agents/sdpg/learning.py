@@ -7,7 +7,7 @@ import numpy as np
 import optax
 
 from agents.sdpg.config import SDPGConfig
-from agents.sdpg.losses import make_losses, noise_is_sorted
+from agents.sdpg.losses import make_losses
 from agents.sdpg.networks import SDPGNetworks
 from risk import RiskMeasure
 from sdpg_control import learners, types
@@ -37,17 +37,14 @@ class SDPGBatch(NamedTuple):
 
 class NoiseSampler:
   """Seeded standard-normal noise q ~ N(0, I) of shape [3, B, n, d]: independent draws for the online critic
-  samples, the target samples and the actor. Sorted along n when ``sort`` (the fast critic path); the set of samples
-  has the same distribution either way, and neither the loss nor the risk measures depend on their order."""
+  samples, the target samples and the actor."""
 
-  def __init__(self, seed: int, batch_size: int, num_samples: int, noise_dim: int, sort: bool):
+  def __init__(self, seed: int, batch_size: int, num_samples: int, noise_dim: int):
     self._rng = np.random.default_rng(seed)
     self._shape = (3, batch_size, num_samples, noise_dim)
-    self._sort = sort
 
   def __call__(self) -> np.ndarray:
-    q = self._rng.standard_normal(self._shape, dtype=np.float32)
-    return np.sort(q, axis=-2) if self._sort else q
+    return self._rng.standard_normal(self._shape, dtype=np.float32)
 
   def save(self):
     return self._rng.bit_generator.state
@@ -101,8 +98,7 @@ class SDPGLearner(learners.JaxLearner):
   """The shared learner shell; each step draws a replay batch and its generator noise."""
 
   def __init__(self, networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMeasure, seed: int, sample):
-    self._noise = NoiseSampler(seed + 1, config.batch_size, config.num_samples, networks.noise_dim,
-                               sort=noise_is_sorted(config))
+    self._noise = NoiseSampler(seed + 1, config.batch_size, config.num_samples, networks.noise_dim)
     super().__init__(make_update(networks, config, risk_measure),
                      make_initial_state(networks, config, jax.random.PRNGKey(seed)),
                      lambda: SDPGBatch(sample(), self._noise()),

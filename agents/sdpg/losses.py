@@ -64,11 +64,6 @@ def _qh_bwd(huber_threshold, grad, g):
 quantile_huber_loss.defvjp(_quantile_huber_value_and_grad, _qh_bwd)  # forward: (loss, grad as residual)
 
 
-def noise_is_sorted(config: SDPGConfig) -> bool:
-  """Whether the learner draws sorted noise, so the default critic can take its fast exact path (scalar noise)."""
-  return config.noise_dim == 1
-
-
 class SDPGLosses(NamedTuple):
   critic: Callable   # (critic_params, target_critic_params, target_policy_params, batch, q_tm1, q_t) -> (loss, aux)
   actor: Callable    # (policy_params, critic_params, o_tm1 [B, O], q [B, n, d]) -> (loss, aux)
@@ -77,14 +72,12 @@ class SDPGLosses(NamedTuple):
 def make_losses(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMeasure) -> SDPGLosses:
   """Batched losses closing over the networks, the sample count and the actor's risk measure."""
 
-  sorted_noise = noise_is_sorted(config)
-
   def critic(critic_params, target_critic_params, target_policy_params, batch: types.Transition, q_tm1, q_t):
     """q_tm1, q_t [B, n, d]: independent generator noise for the online samples and the target samples."""
     a_t = networks.policy_apply(target_policy_params, batch.next_observation)
-    z_t = networks.critic_apply(target_critic_params, batch.next_observation, a_t, q_t, sorted_noise)  # [B, n]
+    z_t = networks.critic_apply(target_critic_params, batch.next_observation, a_t, q_t)  # [B, n]
     target = batch.reward[:, None] + batch.discount[:, None] * z_t                          # Bellman samples
-    z_tm1 = networks.critic_apply(critic_params, batch.observation, batch.action, q_tm1, sorted_noise)
+    z_tm1 = networks.critic_apply(critic_params, batch.observation, batch.action, q_tm1)
     losses = quantile_huber_loss(z_tm1, jax.lax.stop_gradient(target), config.huber_threshold)
     return jnp.mean(losses), {"z_mean": jnp.mean(z_tm1), "z_std": jnp.mean(jnp.std(z_tm1, axis=-1)),
                               "target_mean": jnp.mean(target)}
@@ -92,7 +85,7 @@ def make_losses(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMe
   def actor(policy_params, critic_params, o_tm1, q):
     """-rho(G(q | o, pi(o))): its gradient is the DPG  grad_theta pi(o) . grad_a rho(z(a)) at a = pi(o)."""
     a = networks.policy_apply(policy_params, o_tm1)
-    z = networks.critic_apply(critic_params, o_tm1, a, q, sorted_noise)
+    z = networks.critic_apply(critic_params, o_tm1, a, q)
     q_risk = risk_measure.from_samples(z)
     return -jnp.mean(q_risk), {"q_risk": jnp.mean(q_risk), "q_mean": jnp.mean(z)}
 

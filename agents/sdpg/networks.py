@@ -6,7 +6,8 @@ The default critic is the authors' (noise at layer 2, added)::
   b  = W2h h1 + W2a a + b2                               [B, 300]   once per transition
   z_j = w3 . relu(b + W2q q_j) + b3,  j = 1..n           [B, n]     the per-sample part
 
-The per-sample part is ``generator_head``: it materialises only the [B, n, 300] pre-activations.
+The per-sample part is ``generator_head``: it runs in chunks of transitions whose [chunk, n, 300] pre-activations
+stay in cache.
 """
 from typing import Callable, NamedTuple
 
@@ -22,8 +23,7 @@ from sdpg_control.specs import EnvironmentSpec
 
 class SDPGNetworks(NamedTuple):
   """policy_apply(params, o[..., O]) -> a[..., A];
-  critic_apply(params, o[B, O], a[B, A], q[B, n, d], noise_sorted=False) -> z[B, n]. Pass ``noise_sorted=True`` only
-  with noise sorted along n (as ``learning.NoiseSampler`` draws it): the default critic then takes its fast exact path."""
+  critic_apply(params, o[B, O], a[B, A], q[B, n, d]) -> z[B, n]."""
   policy_init: Callable
   policy_apply: Callable
   critic_init: Callable
@@ -31,9 +31,33 @@ class SDPGNetworks(NamedTuple):
   noise_dim: int
 
 
-def _head_forward(base, q, w_q, w_out, b_out):
-  pre = base[:, None, :] + jnp.einsum("bnd,dh->bnh", q, w_q)          # [B, n, H]
-  return jnp.einsum("bnh,h->bn", jax.nn.relu(pre), w_out) + b_out     # [B, n]
+# Transitions per chunk of the per-sample head. The head's [B, n, H] tensors (15.6 MB at B = 256, n = 51, H = 300)
+# do not fit in cache; in chunks of 8 transitions (0.5 MB) they stay there. Measured on the default update
+# (benchmarks/sdpg_head_chunk.py, 2-core CPU, D4PG 13.6 ms alongside): chunks of 2 / 4 / 8 / 16 / 32 / 256 took
+# 17.0 / 16.8 / 15.9 / 18.3 / 20.4 / 43.9 ms per update.
+HEAD_CHUNK = 8
+
+
+def _pre_activations(base, q, w_q):
+  """base [C, H], q [C, n, d], w_q [d, H] -> base + q @ w_q [C, n, H] (a broadcast product for scalar noise)."""
+  if q.shape[-1] == 1:
+    return base[:, None, :] + q[..., 0][:, :, None] * w_q[0]
+  return base[:, None, :] + jnp.einsum("cnd,dh->cnh", q, w_q)
+
+
+def _chunked(fn, *arrays):
+  """``fn`` over chunks of HEAD_CHUNK transitions (``jax.lax.map``): arrays [B, ...] -> fn's outputs [B / C, C, ...].
+
+  A batch that is not a multiple of the chunk is padded with zeros; callers drop the padded rows."""
+  batch = arrays[0].shape[0]
+  pad = -batch % HEAD_CHUNK
+  chunks = [jnp.pad(x, ((0, pad),) + ((0, 0),) * (x.ndim - 1)).reshape((-1, HEAD_CHUNK) + x.shape[1:])
+            for x in arrays]
+  return jax.lax.map(lambda xs: fn(*xs), chunks)
+
+
+def _unchunk(x, batch):
+  return x.reshape((-1,) + x.shape[2:])[:batch]
 
 
 @jax.custom_vjp
@@ -43,107 +67,45 @@ def generator_head(base, q, w_q, w_out, b_out):
   base [B, H] (everything that depends on (o, a) only, computed once per transition), q [B, n, d], w_q [d, H],
   w_out [H], b_out [] -> z [B, n].
 
-  Its hand-written backward pass (6x faster than autodiff's on XLA CPU, measured in agents/sdpg/README.md) uses that
-  the pre-activations are affine in (base, q): with ``m[b, j, h] = g[b, j] * 1[pre > 0]`` (g the cotangent of z),
-  ``s = sum_j m`` [B, H] and ``sq = sum_j q m`` [B, d, H], the gradients are ``d_base = s * w_out``,
-  ``d_w_q = w_out * sum_b sq``, ``d_w_out = sum_b (base * s) + sum_d w_q * sum_b sq`` (since relu(pre) = 1[pre > 0]
-  pre), ``d_b_out = sum g``. It reduces over the sample axis first and never over the flattened B x n axis, which is
-  what made autodiff's version slow. The noise gets no gradient (it is not a parameter).
+  Forward and backward run over chunks of HEAD_CHUNK transitions, so the [chunk, n, H] pre-activations stay in cache
+  (3.5x faster than the whole batch at once on the default update). The hand-written backward pass uses that the
+  pre-activations are affine in (base, q): with the mask ``M[b, j, h] = 1[pre > 0]``, g the cotangent of z,
+  ``s[b, h] = sum_j g[b, j] M[b, j, h]`` and ``sq[d, h] = sum_b sum_j g[b, j] q[b, j, d] M[b, j, h]`` (one batched
+  matrix product per chunk), the gradients are ``d_base = s * w_out``, ``d_w_q = w_out * sq``,
+  ``d_w_out = sum_b (base * s) + sum_d w_q * sq`` (since relu(pre) = M pre), ``d_b_out = sum g``. It reduces over the
+  sample axis first and never over the flattened B x n axis, which is what made autodiff's version slow. The noise
+  gets no gradient (it is not a parameter).
   """
-  return _head_forward(base, q, w_q, w_out, b_out)
+  z = _chunked(lambda base, q: jax.nn.relu(_pre_activations(base, q, w_q)) @ w_out, base, q)
+  return _unchunk(z, base.shape[0]) + b_out
 
 
 def _head_fwd(base, q, w_q, w_out, b_out):
-  return _head_forward(base, q, w_q, w_out, b_out), (base, q, w_q, w_out)
+  return generator_head(base, q, w_q, w_out, b_out), (base, q, w_q, w_out)
 
 
 def _head_bwd(residuals, g):
   base, q, w_q, w_out = residuals
-  pre = base[:, None, :] + jnp.einsum("bnd,dh->bnh", q, w_q)
-  m = jnp.where(pre > 0, g[..., None], 0.0)                # [B, n, H]
-  s = jnp.sum(m, axis=1)                                   # [B, H]
-  sq = jnp.sum(jnp.einsum("bnd,bnh->bdh", q, m), axis=0)   # [d, H]
-  d_base = s * w_out
-  d_w_q = w_out * sq
-  d_w_out = jnp.sum(base * s, axis=0) + jnp.sum(w_q * sq, axis=0)
-  return d_base, jnp.zeros_like(q), d_w_q, d_w_out, jnp.sum(g)
+
+  def chunk(base, q, g):
+    mask = (_pre_activations(base, q, w_q) > 0).astype(base.dtype)                  # [C, n, H]
+    g_q = jnp.concatenate([g[:, None, :], g[:, None, :] * jnp.swapaxes(q, 1, 2)], 1)  # [C, 1 + d, n]: g, g q
+    r = jnp.einsum("ckn,cnh->ckh", g_q, mask)                                          # [C, 1 + d, H]
+    return r[:, 0], jnp.sum(base * r[:, 0], 0), jnp.sum(r[:, 1:], 0)
+
+  s, base_s, sq = _chunked(chunk, base, q, g)
+  s, sq = _unchunk(s, base.shape[0]), jnp.sum(sq, 0)                                   # [B, H], [d, H]
+  d_w_out = jnp.sum(base_s, 0) + jnp.sum(w_q * sq, 0)
+  return s * w_out, jnp.zeros_like(q), w_out * sq, d_w_out, jnp.sum(g)
 
 
 generator_head.defvjp(_head_fwd, _head_bwd)
 
 
-def _sorted_head_parts(base, q, w_q, w_out):
-  """Breakpoints of each unit and the running sums that evaluate the piecewise-linear z(q) at sorted q."""
-  # Unit h switches at q = c_h = -base_h / w_q_h: on above it when w_q_h > 0, below it when w_q_h < 0, and it is
-  # constant (on iff base_h > 0) when w_q_h = 0. k[b, h] = #{j : q_j <= c_h}, found by binary search in sorted q.
-  safe = jnp.where(w_q == 0, 1.0, w_q)
-  k = jax.vmap(lambda qq, cc: jnp.searchsorted(qq, cc, side="right", method="scan_unrolled"))(q, -base / safe)
-  positive, negative = w_q > 0, w_q < 0
-  always = negative | ((w_q == 0) & (base > 0))   # on at j = 0 (before any switch)
-  return k, positive, negative, always
-
-
-def _sorted_head_forward(base, q, w_q, w_out, b_out):
-  batch, n = q.shape
-  k, positive, negative, always = _sorted_head_parts(base, q, w_q, w_out)
-  wb = w_out * base                                    # each unit's contribution to the intercept [B, H]
-  wq = jnp.broadcast_to(w_out * w_q, base.shape)       # ... and to the slope in q
-  sign = jnp.where(positive, 1.0, jnp.where(negative, -1.0, 0.0))  # switches on (+) or off (-) at k
-  rows = jnp.arange(batch)[:, None]
-  switch_a = jnp.zeros((batch, n + 1), base.dtype).at[rows, k].add(sign * wb)
-  switch_b = jnp.zeros((batch, n + 1), base.dtype).at[rows, k].add(sign * wq)
-  intercept = jnp.sum(jnp.where(always, wb, 0.0), -1, keepdims=True) + jnp.cumsum(switch_a, -1)[:, :n]
-  slope = jnp.sum(jnp.where(always, wq, 0.0), -1, keepdims=True) + jnp.cumsum(switch_b, -1)[:, :n]
-  return intercept + slope * q + b_out, k
-
-
-@jax.custom_vjp
-def generator_head_sorted(base, q, w_q, w_out, b_out):
-  """:func:`generator_head` for scalar noise sorted ascending along n, in O(B (H log n + n)) instead of O(B n H).
-
-  base [B, H], q [B, n] (sorted ascending in each row), w_q [H], w_out [H], b_out [] -> z [B, n].
-
-  For each transition ``z(q) = sum_h w_out_h relu(base_h + w_q_h q)`` is piecewise linear in the scalar q, with unit
-  h switching at ``c_h = -base_h / w_q_h``. A binary search places every switch among the sorted q_j; a scatter of
-  each unit's intercept and slope at its switch and a cumulative sum over j give ``z_j = A_j + B_j q_j`` exactly,
-  without the [B, n, H] pre-activations. The backward pass uses prefix sums of the cotangent (and of cotangent * q)
-  gathered at the switches. Equal to :func:`generator_head` up to float rounding (tested). Unsorted q gives wrong
-  values: use it only with sorted noise (``learning.NoiseSampler`` draws it sorted).
-  """
-  return _sorted_head_forward(base, q, w_q, w_out, b_out)[0]
-
-
-def _sorted_head_fwd(base, q, w_q, w_out, b_out):
-  z, k = _sorted_head_forward(base, q, w_q, w_out, b_out)
-  return z, (base, q, w_q, w_out, k)
-
-
-def _sorted_head_bwd(residuals, g):
-  base, q, w_q, w_out, k = residuals
-  zero = jnp.zeros_like(g[:, :1])
-  positive, negative = w_q > 0, w_q < 0
-  constant_on = (w_q == 0) & (base > 0)
-
-  def active_sum(values):
-    """sum_j values[b, j] over the samples where unit h is on: [B, n] -> [B, H]."""
-    prefix = jnp.concatenate([zero, jnp.cumsum(values, -1)], -1)     # exclusive prefix sums [B, n + 1]
-    total = prefix[:, -1:]
-    before = jnp.take_along_axis(prefix, k, axis=1)                  # sum over j < k
-    return jnp.where(positive, total - before, jnp.where(negative, before, jnp.where(constant_on, total, 0.0)))
-
-  s, sq = active_sum(g), active_sum(g * q)
-  d_base = w_out * s
-  d_w_q = w_out * jnp.sum(sq, axis=0)
-  d_w_out = jnp.sum(base * s + w_q * sq, axis=0)
-  return d_base, jnp.zeros_like(q), d_w_q, d_w_out, jnp.sum(g)
-
-
-generator_head_sorted.defvjp(_sorted_head_fwd, _sorted_head_bwd)
-
-
 def generator_head_reference(base, q, w_q, w_out, b_out):
-  """The same function as :func:`generator_head` with autodiff's backward pass (for tests and benchmarks)."""
-  return _head_forward(base, q, w_q, w_out, b_out)
+  """The same function as :func:`generator_head`, unchunked, with autodiff's backward pass (for tests)."""
+  pre = base[:, None, :] + jnp.einsum("bnd,dh->bnh", q, w_q)          # [B, n, H]
+  return jnp.einsum("bnh,h->bn", jax.nn.relu(pre), w_out) + b_out     # [B, n]
 
 
 def _linear_params(in_dim, out_dim, name, fan_in=None, bias=True):
@@ -172,8 +134,8 @@ def make_networks(spec: EnvironmentSpec, config: SDPGConfig) -> SDPGNetworks:
       h = shared.make_torso(config.network, config.policy_hidden_sizes, name="policy_torso")(o)
     return jnp.tanh(hk.Linear(act_dim, w_init=hk.initializers.VarianceScaling(1e-4), name="policy_head")(h))
 
-  def critic_fn(o, a, q, noise_sorted: bool = False):
-    """o [B, O], a [B, A], q [B, n, d] -> z [B, n]; ``noise_sorted`` promises q sorted ascending along n."""
+  def critic_fn(o, a, q):
+    """o [B, O], a [B, A], q [B, n, d] -> z [B, n]."""
     concat = config.noise_mode == "concat"
     if config.noise_layer == 2:
       h1 = jax.nn.relu(norm(hk.Linear(h1_size, name="critic_1")(o), "critic_ln_1"))
@@ -185,8 +147,6 @@ def make_networks(spec: EnvironmentSpec, config: SDPGConfig) -> SDPGNetworks:
       base = h1 @ w_h + a @ w_a + b2                                 # [B, H2], once per transition
       if not layernorm:
         w3, b3 = _linear_params(h2_size, 1, "critic_3")
-        if noise_sorted and d == 1:
-          return generator_head_sorted(base, q[..., 0], w_q[0], w3[:, 0], b3[0])
         return generator_head(base, q, w_q, w3[:, 0], b3[0])
       h2 = jax.nn.relu(norm(base[:, None, :] + jnp.einsum("bnd,dh->bnh", q, w_q), "critic_ln_2"))
     else:
@@ -215,9 +175,9 @@ def make_networks(spec: EnvironmentSpec, config: SDPGConfig) -> SDPGNetworks:
 
 
 def sample_noise(key, shape):
-  """Standard-normal generator noise q ~ N(0, I) of ``shape`` [B, n, d] from a jax PRNG key (unsorted).
+  """Standard-normal generator noise q ~ N(0, I) of ``shape`` [B, n, d] from a jax PRNG key.
 
-  The learner draws its noise on the host instead (``learning.NoiseSampler``, sorted for the fast critic path); this
-  one serves evaluation and users' own code.
+  The learner draws its noise on the host instead (``learning.NoiseSampler``); this one serves evaluation and users'
+  own code.
   """
   return jax.random.normal(key, shape)

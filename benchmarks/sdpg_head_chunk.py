@@ -1,0 +1,67 @@
+"""SDPG learner updates per second at several chunk sizes of the per-sample head, beside D4PG, in one process.
+
+  python benchmarks/sdpg_head_chunk.py --chunks=2,4,8,16,32,256 --out=benchmarks/results/sdpg_head_chunk.json
+
+``agents.sdpg.networks.generator_head`` evaluates its [chunk, n, H] per-sample tensors over chunks of
+``HEAD_CHUNK`` transitions; a chunk of the whole batch (256) is the unchunked head. Each setting is compiled with its
+chunk size, then all settings and D4PG are timed in turn within every repeat (same machine load); medians are
+reported. Widths, batch and spec as ``learner_speed.py``.
+"""
+import json
+import os
+import platform
+import time
+
+from absl import app, flags
+
+import jax
+import numpy as np
+
+import risk
+from agents.d4pg import D4PGBuilder, D4PGConfig
+from agents.sdpg import SDPGBuilder, SDPGConfig
+from agents.sdpg import networks as sdpg_networks
+from learner_speed import make_timer, walker_spec  # this folder is on sys.path when run as a script
+
+FLAGS = flags.FLAGS
+flags.DEFINE_list("chunks", ["2", "4", "8", "16", "32", "256"], "HEAD_CHUNK values to measure.")
+flags.DEFINE_integer("batch_size", 256, "Batch size.")
+# --updates, --repeats and --out are learner_speed's flags (defined when it is imported).
+
+
+def main(argv):
+  del argv
+  spec, measure, batch_size = walker_spec(), risk.parse("neutral"), FLAGS.batch_size
+  default_chunk = sdpg_networks.HEAD_CHUNK
+  timers = {"d4pg": make_timer(D4PGBuilder(D4PGConfig(batch_size=batch_size)), spec, batch_size, measure)}
+  try:
+    for chunk in [int(c) for c in FLAGS.chunks]:
+      sdpg_networks.HEAD_CHUNK = chunk  # read when the update is traced, which make_timer's warm-up does
+      timers[f"sdpg_chunk{chunk}"] = make_timer(SDPGBuilder(SDPGConfig(batch_size=batch_size)), spec, batch_size,
+                                                measure)
+  finally:
+    sdpg_networks.HEAD_CHUNK = default_chunk
+  rows = {name: [] for name in timers}
+  for r in range(FLAGS.repeats):
+    for name, timed in timers.items():
+      rows[name].append(1e3 / timed(FLAGS.updates))
+    print(f"repeat {r}: " + "  ".join(f"{k} {v[-1]:.2f} ms" for k, v in rows.items()), flush=True)
+  median = {name: float(np.median(v)) for name, v in rows.items()}
+  d4pg = median["d4pg"]
+  for name, ms in median.items():
+    print(f"{name:16s} {ms:7.2f} ms per update   {ms / d4pg:.3f} x D4PG")
+  if FLAGS.out:
+    results = {"jax": jax.__version__, "device": str(jax.devices()[0]), "platform": platform.platform(),
+               "cpu_count": os.cpu_count(), "batch_size": batch_size, "updates": FLAGS.updates,
+               "repeats": FLAGS.repeats, "date": time.strftime("%Y-%m-%d"), "default_chunk": default_chunk,
+               "ms_per_update": rows, "median_ms_per_update": median,
+               "median_time_ratio_over_d4pg": {k: v / d4pg for k, v in median.items()}}
+    os.makedirs(os.path.dirname(FLAGS.out) or ".", exist_ok=True)
+    tmp = FLAGS.out + ".tmp"
+    with open(tmp, "w") as f:
+      json.dump(results, f, indent=2)
+    os.replace(tmp, FLAGS.out)
+
+
+if __name__ == "__main__":
+  app.run(main)
