@@ -68,7 +68,7 @@ def generator_head(base, q, w_q, w_out, b_out):
   w_out [H], b_out [] -> z [B, n].
 
   Forward and backward run over chunks of HEAD_CHUNK transitions, so the [chunk, n, H] pre-activations stay in cache
-  (3.5x faster than the whole batch at once on the default update). The hand-written backward pass uses that the
+  (see HEAD_CHUNK for the measured update times). The hand-written backward pass uses that the
   pre-activations are affine in (base, q): with the mask ``M[b, j, h] = 1[pre > 0]``, g the cotangent of z,
   ``s[b, h] = sum_j g[b, j] M[b, j, h]`` and ``sq[d, h] = sum_b sum_j g[b, j] q[b, j, d] M[b, j, h]`` (one batched
   matrix product per chunk), the gradients are ``d_base = s * w_out``, ``d_w_q = w_out * sq``,
