@@ -1,6 +1,6 @@
 """Learner updates per second of SDPG and D4PG, side by side in one process, and their ratio.
 
-  python benchmarks/learner_speed.py --batch_size=256 --repeats=3 --out=benchmarks/results/learner_speed.json
+  python benchmarks/learner_speed.py --batch_sizes=256,1024 --updates=100 --repeats=3 --out=benchmarks/results/learner_speed_1.json
 
 Both agents use their default widths (400/300), n = 51 samples / 51 atoms, on walker_walk's spec (24-dim
 observation, 6-dim action) and random batches. Each measurement times ``--updates`` jitted updates after a warm-up;
@@ -9,7 +9,6 @@ the agents alternate within every repeat so both see the same machine load, and 
 import json
 import os
 import platform
-import sys
 import time
 
 from absl import app, flags

@@ -5,8 +5,6 @@ from typing import Any, Mapping, Sequence
 import dm_env
 import numpy as np
 
-from sdpg_control import types
-
 
 class Actor(abc.ABC):
   """Acts in an environment and, optionally, feeds what it saw to replay."""

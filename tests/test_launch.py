@@ -177,7 +177,7 @@ def test_kill_dash_nine_then_resume(tmp_path):
   result = run("run.py", f"--workdir={workdir}", "--resume", f"--num_steps={latest + 200}", "--eval_every=100000",
                "--eval_episodes=1", "--checkpoint_every=100", cwd=tmp_path)
   assert result.returncode == 0, result.stderr[-3000:]
-  assert f"resumed from" in result.stderr and f"at {latest} env steps" in result.stderr
+  assert "resumed from" in result.stderr and f"at {latest} env steps" in result.stderr
   report = json.loads((workdir / "eval_report.json").read_text())
   assert report["env_steps"] == latest + 200
 

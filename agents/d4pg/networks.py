@@ -2,7 +2,6 @@
 from typing import Callable, NamedTuple
 
 import haiku as hk
-import jax
 import jax.numpy as jnp
 import numpy as np
 
