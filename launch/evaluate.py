@@ -97,8 +97,10 @@ def main(argv):
   for measure in [train_measure] + ([extra] if extra else []):
     critic[f"predicted_{measure}"] = float(np.mean(evaluation.critic_view(dist, measure)))
     critic[f"monte_carlo_{measure}"] = float(measure.from_samples(mc))
+  policy = {"saturated_action_fraction": episodes["saturated_fraction"],
+            "saturation_level": evaluation.SATURATION_LEVEL}
   report.update({"task": task, "trained_on": exp["task"], "agent": saved["agent"], "risk": str(train_measure),
-                 "checkpoint": path, "critic": critic})
+                 "checkpoint": path, "critic": critic, "policy": policy})
   if "risk_events" in episodes:
     report["risk_events"] = evaluation.risk_event_report(episodes["risk_events"], episodes["lengths"])
   _write_json(os.path.join(out, "report.json"), report)
@@ -111,6 +113,8 @@ def main(argv):
   print(f"critic at the initial states: W1(predicted, Monte-Carlo) = {critic['w1_predicted_vs_monte_carlo']:.3f}; "
         f"predicted mean {critic['predicted_mean']:.2f}, Monte-Carlo discounted mean "
         f"{critic['monte_carlo_discounted_mean']:.2f}")
+  print(f"policy: {100 * policy['saturated_action_fraction']:.1f}% of action components saturated "
+        f"(|a| > {evaluation.SATURATION_LEVEL}, where tanh' < 0.01)")
   if FLAGS.video:
     _video(task, exp, builder, spec, policy_params, out)
   print(f"written to {out}")

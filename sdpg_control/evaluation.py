@@ -9,6 +9,11 @@ from sdpg_control.envs import events
 from sdpg_control.experiments.builder import ReturnDistribution
 
 
+# An action component beyond this magnitude is saturated: for a tanh policy tanh'(x) = 1 - a^2 < 0.01 there
+# (|x| > 3), so the actor's gradient reaches its pre-tanh layer at under 1% of its strength at a = 0.
+SATURATION_LEVEL = 0.995
+
+
 def wasserstein1(x, x_weights, y, y_weights) -> float:
   """1-Wasserstein distance ``int |F_x - F_y| dz`` between two weighted discrete distributions on the real line."""
   x, y = np.asarray(x, np.float64).ravel(), np.asarray(y, np.float64).ravel()
@@ -26,11 +31,13 @@ def wasserstein1(x, x_weights, y, y_weights) -> float:
 def run_episodes(environment, policy: Callable, params, num_episodes: int, discount: float, seed: int,
                  on_step: Optional[Callable] = None) -> dict:
   """Runs deterministic episodes; returns initial observations [E, O], first actions [E, A], undiscounted returns
-  [E], discounted returns ``sum_t discount**t r_{t+1}`` [E], episode lengths [E] and, for environments that report
-  risky events (``sdpg_control.envs.events``), ``risk_events`` [E]. ``on_step(timestep)`` sees every step."""
+  [E], discounted returns ``sum_t discount**t r_{t+1}`` [E], episode lengths [E], the share of all action
+  components with ``|a| > SATURATION_LEVEL`` (``saturated_fraction``, a float) and, for environments that report risky events
+  (``sdpg_control.envs.events``), ``risk_events`` [E]. ``on_step(timestep)`` sees every step."""
   policy = jax.jit(policy)
   key = jax.random.PRNGKey(seed)
   first_obs, first_actions, returns, discounted, lengths, risk_events = [], [], [], [], [], []
+  saturated, components = 0, 0
   for _ in range(num_episodes):
     timestep = environment.reset()
     first_obs.append(np.asarray(timestep.observation))
@@ -40,6 +47,8 @@ def run_episodes(environment, policy: Callable, params, num_episodes: int, disco
       action = np.asarray(policy(params, sub, timestep.observation))
       if t == 0:
         first_actions.append(action)
+      saturated += int(np.sum(np.abs(action) > SATURATION_LEVEL))
+      components += action.size
       timestep = environment.step(action)
       if on_step is not None:
         on_step(timestep)
@@ -52,7 +61,8 @@ def run_episodes(environment, policy: Callable, params, num_episodes: int, disco
     lengths.append(t)
     risk_events.append(events.episode_risk_events(environment))
   result = {"initial_observations": np.stack(first_obs), "initial_actions": np.stack(first_actions),
-            "returns": np.array(returns), "discounted_returns": np.array(discounted), "lengths": np.array(lengths)}
+            "returns": np.array(returns), "discounted_returns": np.array(discounted), "lengths": np.array(lengths),
+            "saturated_fraction": saturated / components if components else float("nan")}
   if risk_events[0] is not None:
     result["risk_events"] = np.array(risk_events)
   return result

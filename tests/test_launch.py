@@ -52,6 +52,7 @@ def test_run_smoke_and_evaluate(agent, tmp_path):
   report = json.loads((out / "report.json").read_text())
   assert np.isfinite(report["critic"]["w1_predicted_vs_monte_carlo"])
   assert "predicted_wang-0.5" in report["critic"] and report["num_episodes"] == 3
+  assert 0.0 <= report["policy"]["saturated_action_fraction"] <= 1.0
   assert (out / "returns_histogram.png").exists() and (out / "critic_vs_monte_carlo.png").exists()
   if agent == "d4pg":  # --resume alone keeps the run's saved settings (num_steps 300): nothing left to train
     result = run("run.py", "--resume", f"--workdir={workdir}", cwd=tmp_path)

@@ -90,3 +90,13 @@ def test_default_logger_writes_csv_and_prints(tmp_path, capsys):
   logger.close()
   assert (tmp_path / "eval.csv").read_text().splitlines() == ["env_steps,return_mean", "10,1.5"]
   assert "[Eval] Env Steps = 10 | Return Mean = 1.500" in capsys.readouterr().out
+
+
+def test_run_episodes_counts_saturated_action_components():
+  from sdpg_control import evaluation
+  env = fakes.FakeEnvironment(act_dim=3, episode_length=4)
+  # Components 0.999 and -1.0 are beyond 0.995 (tanh' = 1 - a^2 < 0.01), 0.5 is not: 2 of 3 in every step.
+  policy = lambda params, key, o: np.array([0.999, 0.5, -1.0], np.float32)
+  episodes = evaluation.run_episodes(env, policy, None, num_episodes=2, discount=0.99, seed=0)
+  assert episodes["saturated_fraction"] == pytest.approx(2 / 3)
+  assert episodes["lengths"].tolist() == [4, 4]

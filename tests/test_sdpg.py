@@ -1,6 +1,7 @@
 import jax
 import jax.numpy as jnp
 import numpy as np
+import optax
 import pytest
 
 import risk
@@ -155,6 +156,26 @@ def test_save_restore_round_trip():
 
 def test_bad_config_values():
   for bad in ({"noise_layer": 3}, {"noise_mode": "mul"}, {"normalization": "batchnorm"}, {"num_samples": 0},
-              {"critic_hidden_sizes": (4, 4, 4)}, {"target_update_tau": 0.0}):
+              {"critic_hidden_sizes": (4, 4, 4)}, {"target_update_tau": 0.0}, {"dqda_clipping": 0.0}):
     with pytest.raises(ValueError):
       SDPGConfig(**bad)
+
+
+def test_dqda_clipping_option():
+  # Unclipped (None, the paper) and a clip far above every action gradient give the same policy gradient; a tiny clip
+  # scales each transition's d rho / d a down to that norm, so the gradient shrinks by orders of magnitude.
+  spec = agent_testing.fake_spec()
+  nets = networks_lib.make_networks(spec, TINY)
+  policy_params = nets.policy_init(jax.random.PRNGKey(0))
+  critic_params = nets.critic_init(jax.random.PRNGKey(1))
+  o = agent_testing.random_transitions(spec, 16).observation
+  q = jax.random.normal(jax.random.PRNGKey(2), (16, 7, 1))
+  grads = {}
+  for clip in (None, 1e6, 1e-6):
+    config = SDPGConfig(**{**TINY.__dict__, "dqda_clipping": clip})
+    actor = losses.make_losses(nets, config, risk.parse("cvar0.25")).actor
+    grads[clip] = jax.grad(lambda p: actor(p, critic_params, o, q)[0])(policy_params)
+  norm = lambda g: float(optax.tree.norm(g))
+  for x, y in zip(jax.tree_util.tree_leaves(grads[1e6]), jax.tree_util.tree_leaves(grads[None])):
+    np.testing.assert_allclose(x, y, rtol=1e-4, atol=1e-7)
+  assert norm(grads[1e-6]) < 1e-3 * norm(grads[None])

@@ -1,5 +1,6 @@
 """SDPG hyperparameters; defaults and their sources are listed in agents/sdpg/README.md."""
 import dataclasses
+from typing import Optional
 
 NOISE_LAYERS = (1, 2)
 NOISE_MODES = ("add", "concat")
@@ -40,6 +41,9 @@ class SDPGConfig:
   """Steps of the n-step return (authors' code, as D4PG)."""
   target_update_tau: float = 0.001
   """Soft target update rate per learner step (authors' code)."""
+  dqda_clipping: Optional[float] = None
+  """None (the paper): the actor differentiates rho(G(q | o, pi(o))) end to end. A number: each transition's action
+  gradient d rho / d a is clipped to that L2 norm first (as Acme's D4PG, rlax.dpg_loss); an option, not the paper."""
   huber_threshold: float = 1.0
   """zeta of the quantile Huber loss (paper)."""
   max_replay_size: int = 1_000_000
@@ -60,5 +64,7 @@ class SDPGConfig:
       raise ValueError(f"normalization must be one of {NORMALIZATIONS}, got {self.normalization!r}")
     if len(self.critic_hidden_sizes) != 2:
       raise ValueError(f"critic_hidden_sizes must have two sizes, got {self.critic_hidden_sizes}")
+    if self.dqda_clipping is not None and not self.dqda_clipping > 0.0:
+      raise ValueError(f"dqda_clipping must be None or > 0, got {self.dqda_clipping}")
     if not 0.0 < self.target_update_tau <= 1.0:
       raise ValueError(f"target_update_tau must be in (0, 1], got {self.target_update_tau}")

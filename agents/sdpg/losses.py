@@ -69,6 +69,12 @@ class SDPGLosses(NamedTuple):
   actor: Callable    # (policy_params, critic_params, o_tm1 [B, O], q [B, n, d]) -> (loss, aux)
 
 
+def _risk_and_mean(networks, risk_measure, critic_params, o, a, q):
+  """rho(G(q | o, a)) [B] and, as an aux output, the mean of the samples."""
+  z = networks.critic_apply(critic_params, o, a, q)
+  return risk_measure.from_samples(z), jnp.mean(z)
+
+
 def make_losses(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMeasure) -> SDPGLosses:
   """Batched losses closing over the networks, the sample count and the actor's risk measure."""
 
@@ -85,8 +91,15 @@ def make_losses(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMe
   def actor(policy_params, critic_params, o_tm1, q):
     """-rho(G(q | o, pi(o))): its gradient is the DPG  grad_theta pi(o) . grad_a rho(z(a)) at a = pi(o)."""
     a = networks.policy_apply(policy_params, o_tm1)
-    z = networks.critic_apply(critic_params, o_tm1, a, q)
-    q_risk = risk_measure.from_samples(z)
-    return -jnp.mean(q_risk), {"q_risk": jnp.mean(q_risk), "q_mean": jnp.mean(z)}
+    if config.dqda_clipping is None:
+      z = networks.critic_apply(critic_params, o_tm1, a, q)
+      q_risk = risk_measure.from_samples(z)
+      return -jnp.mean(q_risk), {"q_risk": jnp.mean(q_risk), "q_mean": jnp.mean(z)}
+    # The same gradient through rlax's DPG loss, with each transition's d rho / d a clipped to an L2 norm first.
+    q_risk, vjp, z_mean = jax.vjp(lambda a: _risk_and_mean(networks, risk_measure, critic_params, o_tm1, a, q), a,
+                                  has_aux=True)
+    dqda = vjp(jnp.ones_like(q_risk))[0]                                     # [B, A]: rows are independent
+    losses = jax.vmap(rlax.dpg_loss, in_axes=(0, 0, None))(a, dqda, config.dqda_clipping)   # [B, A], per component
+    return jnp.mean(jnp.sum(losses, axis=-1)), {"q_risk": jnp.mean(q_risk), "q_mean": z_mean}
 
   return SDPGLosses(critic=critic, actor=actor)
