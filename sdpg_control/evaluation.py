@@ -32,8 +32,8 @@ def run_episodes(environment, policy: Callable, params, num_episodes: int, disco
                  on_step: Optional[Callable] = None) -> dict:
   """Runs deterministic episodes; returns initial observations [E, O], first actions [E, A], undiscounted returns
   [E], discounted returns ``sum_t discount**t r_{t+1}`` [E], episode lengths [E], the share of all action
-  components with ``|a| > SATURATION_LEVEL`` (``saturated_fraction``, a float) and, for environments that report risky events
-  (``sdpg_control.envs.events``), ``risk_events`` [E]. ``on_step(timestep)`` sees every step."""
+  components with ``|a| > SATURATION_LEVEL`` (``saturated_fraction``, a float) and, for environments that report
+  risky events (``sdpg_control.envs.events``), ``risk_events`` [E]. ``on_step(timestep)`` sees every step."""
   policy = jax.jit(policy)
   key = jax.random.PRNGKey(seed)
   first_obs, first_actions, returns, discounted, lengths, risk_events = [], [], [], [], [], []
