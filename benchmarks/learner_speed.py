@@ -21,6 +21,7 @@ from agents.d4pg import D4PGBuilder, D4PGConfig
 from agents.sdpg import SDPGBuilder, SDPGConfig
 from dm_env import specs as dm_specs
 from sdpg_control import specs, types
+from sdpg_control.experiments import sweep
 
 FLAGS = flags.FLAGS
 flags.DEFINE_list("batch_sizes", ["256"], "Batch sizes to measure.")
@@ -86,10 +87,7 @@ def main(argv):
     results["runs"].append({"batch_size": batch_size, "repeats": rows, "median": med})
   if FLAGS.out:
     os.makedirs(os.path.dirname(FLAGS.out) or ".", exist_ok=True)
-    tmp = FLAGS.out + ".tmp"
-    with open(tmp, "w") as f:
-      json.dump(results, f, indent=2)
-    os.replace(tmp, FLAGS.out)
+    sweep.atomic_write(FLAGS.out, json.dumps(results, indent=2))
 
 
 if __name__ == "__main__":

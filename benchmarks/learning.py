@@ -14,7 +14,8 @@ writes to ``--out_dir``:
   sample efficiency), with the number of seeds that reached it, and the published D4PG's return at that step;
 - ``learning_curves.png``: a panel per task, mean +- std over seeds per agent, the published D4PG curve dashed;
 - ``runs/<task>/<run>/``: each run's raw outputs (config.json, eval.csv, train.csv, learner.csv and, once finished,
-  eval_report.json), without its checkpoints.
+  eval_report.json; evaluation_report.json where ``launch/evaluate.py --workdir=<run>`` was run), without its
+  checkpoints.
 
 The published curves are logged at irregular steps per seed; a seed's value at step x is the linear interpolation
 between its two logged points around x (a seed whose log starts after x, or ends more than 10k steps before it, does
@@ -33,7 +34,10 @@ import numpy as np
 from absl import app, flags
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-RAW_FILES = ("config.json", "eval.csv", "train.csv", "learner.csv", "eval_report.json")  # copied per run
+# Copied per run (source in the run folder -> name in the results): its outputs and, where launch/evaluate.py was
+# run on it (default --out), the evaluation report.
+RAW_FILES = {name: name for name in ("config.json", "eval.csv", "train.csv", "learner.csv", "eval_report.json")}
+RAW_FILES["evaluation/report.json"] = "evaluation_report.json"
 RUN_NAME = re.compile(r"^(?P<agent>[a-z0-9]+)_(?P<risk>.+)_seed(?P<seed>\d+)$")  # the inverse of sweep.run_name
 
 FLAGS = flags.FLAGS
@@ -231,10 +235,10 @@ def main(argv):
   plot(rows, reference, os.path.join(FLAGS.out_dir, "learning_curves.png"))
   for task, run in sorted({(r["task"], sweep.run_name(r["agent"], r["risk"], r["seed"])) for r in rows}):
     os.makedirs(os.path.join(FLAGS.out_dir, "runs", task, run), exist_ok=True)
-    for name in RAW_FILES:
+    for name, copy in RAW_FILES.items():
       source = os.path.join(FLAGS.sweep_dir, task, run, name)
       if os.path.exists(source):
-        shutil.copyfile(source, os.path.join(FLAGS.out_dir, "runs", task, run, name))
+        shutil.copyfile(source, os.path.join(FLAGS.out_dir, "runs", task, run, copy))
   import jax
   timing = loop_timing(FLAGS.sweep_dir, rows)
   meta = {"command": "python benchmarks/learning.py --sweep_dir=" + FLAGS.sweep_dir, "date": time.strftime("%Y-%m-%d"),

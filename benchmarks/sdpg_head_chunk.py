@@ -21,6 +21,7 @@ import risk
 from agents.d4pg import D4PGBuilder, D4PGConfig
 from agents.sdpg import SDPGBuilder, SDPGConfig
 from agents.sdpg import networks as sdpg_networks
+from sdpg_control.experiments import sweep
 from learner_speed import make_timer, walker_spec  # this folder is on sys.path when run as a script
 
 FLAGS = flags.FLAGS
@@ -57,10 +58,7 @@ def main(argv):
                "ms_per_update": rows, "median_ms_per_update": median,
                "median_time_ratio_over_d4pg": {k: v / d4pg for k, v in median.items()}}
     os.makedirs(os.path.dirname(FLAGS.out) or ".", exist_ok=True)
-    tmp = FLAGS.out + ".tmp"
-    with open(tmp, "w") as f:
-      json.dump(results, f, indent=2)
-    os.replace(tmp, FLAGS.out)
+    sweep.atomic_write(FLAGS.out, json.dumps(results, indent=2))
 
 
 if __name__ == "__main__":

@@ -97,13 +97,17 @@ def test_budget_table_counts_only_seeds_that_reached_the_budget(sweep):
 
 def test_cli_writes_every_result(sweep, tmp_path):
   out = str(tmp_path / "out")
+  os.makedirs(os.path.join(sweep[0], "walker_walk", "sdpg_neutral_seed0", "evaluation"))
+  with open(os.path.join(sweep[0], "walker_walk", "sdpg_neutral_seed0", "evaluation", "report.json"), "w") as f:
+    json.dump({"policy": {"saturated_action_fraction": 0.5}}, f)
   result = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks", "learning.py"), f"--sweep_dir={sweep[0]}",
                            f"--out_dir={out}", f"--reference={sweep[1]}", "--budgets=10000,30000"],
                           capture_output=True, text=True, cwd=ROOT)
   assert result.returncode == 0, result.stderr
   for name in ("evaluations.csv", "budgets.csv", "budgets.md", "learning_curves.png", "meta.json",
                "runs/walker_walk/sdpg_neutral_seed0/config.json",
-               "runs/walker_walk/sdpg_neutral_seed0/eval.csv"):
+               "runs/walker_walk/sdpg_neutral_seed0/eval.csv",
+               "runs/walker_walk/sdpg_neutral_seed0/evaluation_report.json"):
     assert os.path.exists(os.path.join(out, name)), name
   with open(os.path.join(out, "evaluations.csv")) as f:
     assert len(list(csv.DictReader(f))) == 8
