@@ -2,7 +2,10 @@
 
   python launch/run.py --task=walker_walk --risk=cvar0.1
   python launch/run.py --task=cartpole_swingup --agent=d4pg --num_steps=20000 --config=batch_size=128
+  python launch/run.py --task=walker_walk --preset=paper       # the SDPG paper's settings
   python launch/run.py --workdir=runs/<name> --resume          # continue a stopped or killed run
+
+Steps are frames (raw simulator control steps, 1000 per Control Suite episode) whatever the action repeat.
 
 Every bad flag (unknown task, agent, risk spec or config field; a workdir that holds another run) stops the job
 before anything is created, with a message on stderr and exit code 2.
@@ -21,29 +24,34 @@ flags.DEFINE_enum("agent", "sdpg", ["sdpg", "d4pg"], "Agent: sdpg (sample-based 
 flags.DEFINE_string("risk", "neutral", "Risk measure of the actor objective: neutral, cvar<alpha>, var<alpha>, "
                     "wang<eta>, pow<eta>, cpw<eta>, meanstd<lambda>, meanvar<lambda>, semidev<lambda>, entropic<beta>.")
 flags.DEFINE_integer("seed", 0, "Random seed (environments, networks, replay, exploration, noise).")
-flags.DEFINE_integer("num_steps", 1_000_000, "Environment steps of training (the paper: 1e6).")
-flags.DEFINE_integer("eval_every", 10_000, "Environment steps between evaluations.")
+flags.DEFINE_enum("preset", "control", ["control", "paper"], "Named defaults of the agent and the experiment: "
+                  "control (the Control Suite recipe: agents/*/README.md) or paper (the SDPG paper's settings). "
+                  "--config and the flags below override them.")
+flags.DEFINE_integer("num_steps", 1_000_000, "Frames of training (raw simulator steps; the paper: 1e6).")
+flags.DEFINE_integer("eval_every", 10_000, "Frames between evaluations.")
 flags.DEFINE_integer("eval_episodes", 10, "Deterministic-policy episodes per evaluation.")
-flags.DEFINE_float("updates_per_step", None, "Learner updates per environment step (default 1, as Algorithm 1 of the "
-                   "paper). Give this or --samples_per_insert, not both.")
-flags.DEFINE_float("samples_per_insert", None, "Acme's replay ratio: sampled transitions per inserted one; "
-                   "updates_per_step = samples_per_insert / batch_size (Acme's D4PG uses 32).")
+flags.DEFINE_float("updates_per_frame", None, "Learner updates per frame (default: the preset's, 1 in both). "
+                   "Give this or --samples_per_insert, not both.")
+flags.DEFINE_float("samples_per_insert", None, "Acme's replay ratio: sampled transitions per inserted one (per agent "
+                   "step); updates_per_frame = samples_per_insert / batch_size / action_repeat.")
 flags.DEFINE_integer("min_replay_size", None, "Transitions before learning starts (default: the agent's config).")
 flags.DEFINE_string("workdir", None, "Run folder (default: runs/<agent>_<task>_<risk>_seed<seed>_<time>).")
-flags.DEFINE_integer("checkpoint_every", 50_000, "Environment steps between checkpoints (at episode boundaries).")
+flags.DEFINE_integer("checkpoint_every", 50_000, "Frames between checkpoints (at episode boundaries).")
 flags.DEFINE_integer("keep_checkpoints", 3, "How many checkpoints to keep.")
 flags.DEFINE_bool("resume", False, "Continue the run in --workdir from its latest checkpoint, with its saved settings "
                   "unless a flag is given again (e.g. a larger --num_steps).")
 flags.DEFINE_string("config", "", "Agent config overrides, e.g. batch_size=512,num_samples=101 or "
                     "critic_hidden_sizes=(64,64). Unknown fields and wrong types are rejected.")
-flags.DEFINE_integer("action_repeat", 1, "Control steps each action is held for.")
+flags.DEFINE_integer("action_repeat", None, "Frames each action is held for (default: the preset's; control 2, "
+                     "paper 1).")
 flags.DEFINE_float("time_limit", None, "Episode length in seconds (default: the task's own).")
 flags.DEFINE_integer("learner_log_every", 1000, "Learner updates between rows of learner.csv.")
 flags.DEFINE_bool("list_tasks", False, "Print every task name and exit.")
 flags.DEFINE_integer("num_actors", 0, "Acting processes on Ray (0: act in this process). Each has its own environment "
                      "and seed and sends transitions to this process, which learns (needs .[distributed]).")
-flags.DEFINE_integer("actor_chunk_size", 50, "With --num_actors: env steps per chunk of transitions sent to the learner.")
-flags.DEFINE_integer("actor_refresh_every", 1000, "With --num_actors: env steps between policy parameter refreshes "
+flags.DEFINE_integer("actor_chunk_size", 50, "With --num_actors: agent steps per chunk of transitions sent to the "
+                     "learner.")
+flags.DEFINE_integer("actor_refresh_every", 1000, "With --num_actors: frames between policy parameter refreshes "
                      "of each actor.")
 flags.DEFINE_string("ray_address", None, "With --num_actors: a Ray cluster address (default: a local Ray).")
 
@@ -59,6 +67,7 @@ def resolve():
   import agents
   from sdpg_control import envs
   from sdpg_control.experiments import ExperimentConfig, override_config
+  from sdpg_control.experiments import config as experiment_config
 
   if FLAGS.task is None and not FLAGS.resume:
     fail("--task is required (e.g. --task=walker_walk); list them with --list_tasks")
@@ -69,8 +78,11 @@ def resolve():
     path = os.path.join(FLAGS.workdir, "config.json")
     if not os.path.exists(path):
       fail(f"--resume: {FLAGS.workdir!r} holds no run (no config.json)")
-    with open(path) as f:
-      saved = json.load(f)
+    try:
+      with open(path) as f:
+        saved = experiment_config.upgrade_run_description(json.load(f), path)
+    except (ValueError, KeyError) as e:
+      fail(f"--resume: {path}: {e}")
   task = FLAGS.task or saved["experiment"]["task"]
   try:
     envs.make_environment(task, seed=0).close()  # parses the name and checks the modifiers' values
@@ -82,42 +94,46 @@ def resolve():
     fail(str(e))
   agent = FLAGS.agent if not saved or FLAGS["agent"].present else saved["agent"]
   _, config_cls = agents.AGENTS[agent]
-  base = config_cls(**_tuples(saved["agent_config"])) if saved and saved["agent"] == agent else config_cls()
+  preset = experiment_config.PRESETS[FLAGS.preset]
   try:
+    if saved and saved["agent"] == agent and not FLAGS["preset"].present:
+      base = config_cls(**_tuples(saved["agent_config"]))
+    else:
+      base = agents.PRESETS[agent][FLAGS.preset]
     agent_config = override_config(base, FLAGS.config)
-  except ValueError as e:
+  except (ValueError, TypeError) as e:
     fail(str(e))
-  if FLAGS.updates_per_step is not None and FLAGS.samples_per_insert is not None:
-    fail("give --updates_per_step or --samples_per_insert, not both")
+
+  def flag(name):
+    """The flag's value; on --resume, the run's saved value unless the flag was given again; else the preset's."""
+    if saved and not FLAGS[name].present:
+      return saved["experiment"][name]
+    if FLAGS[name].value is None and name in preset:
+      return preset[name]
+    return FLAGS[name].value
+
+  action_repeat = flag("action_repeat")
+  if FLAGS.updates_per_frame is not None and FLAGS.samples_per_insert is not None:
+    fail("give --updates_per_frame or --samples_per_insert, not both")
   if FLAGS.samples_per_insert is not None:
-    updates_per_step = FLAGS.samples_per_insert / agent_config.batch_size
-  elif FLAGS.updates_per_step is not None:
-    updates_per_step = FLAGS.updates_per_step
+    if not FLAGS.samples_per_insert > 0 or not isinstance(action_repeat, int) or action_repeat < 1:
+      fail(f"--samples_per_insert must be > 0 (with --action_repeat >= 1), got {FLAGS.samples_per_insert}")
+    updates_per_frame = FLAGS.samples_per_insert / agent_config.batch_size / action_repeat
   else:
-    updates_per_step = saved["experiment"]["updates_per_step"] if saved else 1.0
-  for name, value, low in (("num_steps", FLAGS.num_steps, 1), ("eval_every", FLAGS.eval_every, 1),
-                           ("eval_episodes", FLAGS.eval_episodes, 1), ("checkpoint_every", FLAGS.checkpoint_every, 1),
-                           ("keep_checkpoints", FLAGS.keep_checkpoints, 1), ("action_repeat", FLAGS.action_repeat, 1),
-                           ("learner_log_every", FLAGS.learner_log_every, 1), ("num_actors", FLAGS.num_actors, 0),
-                           ("actor_chunk_size", FLAGS.actor_chunk_size, 1),
+    updates_per_frame = flag("updates_per_frame")
+  for name, value, low in (("num_actors", FLAGS.num_actors, 0), ("actor_chunk_size", FLAGS.actor_chunk_size, 1),
                            ("actor_refresh_every", FLAGS.actor_refresh_every, 1)):
     if value < low:
       fail(f"--{name} must be >= {low}, got {value}")
-  if updates_per_step <= 0:
-    fail(f"--updates_per_step must be > 0, got {updates_per_step}")
-
-  def flag(name):
-    """The flag's value; on --resume, the run's saved value unless the flag was given again."""
-    if saved and not FLAGS[name].present:
-      return saved["experiment"][name]
-    return FLAGS[name].value
-
-  experiment = ExperimentConfig(
-      task=task, agent=agent, risk=str(measure), seed=flag("seed"), num_steps=flag("num_steps"),
-      eval_every=flag("eval_every"), eval_episodes=flag("eval_episodes"), updates_per_step=updates_per_step,
-      min_replay_size=flag("min_replay_size"), checkpoint_every=flag("checkpoint_every"),
-      keep_checkpoints=flag("keep_checkpoints"), learner_log_every=flag("learner_log_every"),
-      action_repeat=flag("action_repeat"), time_limit=flag("time_limit"))
+  try:
+    experiment = ExperimentConfig(
+        task=task, agent=agent, risk=str(measure), seed=flag("seed"), num_steps=flag("num_steps"),
+        eval_every=flag("eval_every"), eval_episodes=flag("eval_episodes"), updates_per_frame=updates_per_frame,
+        min_replay_size=flag("min_replay_size"), checkpoint_every=flag("checkpoint_every"),
+        keep_checkpoints=flag("keep_checkpoints"), learner_log_every=flag("learner_log_every"),
+        action_repeat=action_repeat, time_limit=flag("time_limit"))
+  except ValueError as e:
+    fail(str(e))
   seed = experiment.seed
   workdir = FLAGS.workdir or os.path.join(
       "runs", f"{agent}_{task}_{measure}_seed{seed}_{time.strftime('%Y%m%d-%H%M%S')}")

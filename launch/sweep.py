@@ -5,12 +5,15 @@
   python launch/sweep.py --sweep_dir=runs/sweep --grid=grid.json          # the same, from a JSON or YAML file
   python launch/sweep.py --sweep_dir=runs/sweep ... --address=auto        # on a running Ray cluster
 
-The grid file holds any of the keys ``tasks, agents, risks, seeds, num_steps, eval_every, eval_episodes,
-updates_per_step, min_replay_size, checkpoint_every, time_limit, action_repeat`` and ``config`` (a ``--config`` string,
-or a mapping from agent name to one); flags given on the command line override it. Re-running the same command skips
+The grid file holds any of the keys ``tasks, agents, risks, seeds, preset, num_steps, eval_every, eval_episodes,
+updates_per_frame, min_replay_size, checkpoint_every, time_limit, action_repeat`` and ``config`` (a ``--config``
+string, or a mapping from agent name to one); flags given on the command line override it. Steps are frames (raw
+simulator steps) whatever the action repeat; ``preset`` (control or paper, as ``launch/run.py --preset``) gives the
+agents' configs and the action repeat and replay ratio that ``config`` and the other keys do not set. Re-running the same command skips
 finished trials and resumes interrupted ones from their checkpoints; a failed trial is reported and the others go on.
 At the end: ``<sweep_dir>/summary.{csv,md}``, ``learning_curves.png`` and ``sweep_status.json``. Every bad value
-(unknown task, agent, risk spec or config field) stops the sweep before anything is created, with exit code 2.
+(unknown task, agent, risk spec, config field or out-of-range setting of any trial) stops the sweep before anything
+is created, with exit code 2.
 """
 import functools
 import json
@@ -27,21 +30,22 @@ flags.DEFINE_list("tasks", None, "Tasks (default: the grid file's).")
 flags.DEFINE_list("agents", None, "Agents: sdpg, d4pg (default: sdpg).")
 flags.DEFINE_list("risks", None, "Risk specs (default: neutral).")
 flags.DEFINE_list("seeds", None, "Seeds (default: 0).")
-flags.DEFINE_integer("num_steps", None, "Environment steps per trial (default 100000).")
-flags.DEFINE_integer("eval_every", None, "Environment steps between evaluations (default 10000).")
+flags.DEFINE_string("preset", None, "Named defaults: control (the Control Suite recipe, default) or paper.")
+flags.DEFINE_integer("num_steps", None, "Frames per trial (default 100000).")
+flags.DEFINE_integer("eval_every", None, "Frames between evaluations (default 10000).")
 flags.DEFINE_integer("eval_episodes", None, "Episodes per evaluation (default 10).")
-flags.DEFINE_float("updates_per_step", None, "Learner updates per environment step (default 1).")
+flags.DEFINE_float("updates_per_frame", None, "Learner updates per frame (default: the preset's).")
 flags.DEFINE_integer("min_replay_size", None, "Transitions before learning starts (default: the agent's).")
-flags.DEFINE_integer("checkpoint_every", None, "Environment steps between checkpoints (default 10000).")
+flags.DEFINE_integer("checkpoint_every", None, "Frames between checkpoints (default 10000).")
 flags.DEFINE_float("time_limit", None, "Episode length in seconds (default: the task's own).")
-flags.DEFINE_integer("action_repeat", None, "Control steps each action is held for (default 1).")
+flags.DEFINE_integer("action_repeat", None, "Frames each action is held for (default: the preset's).")
 flags.DEFINE_string("config", None, "Agent config overrides applied to every agent, e.g. batch_size=128.")
 flags.DEFINE_string("address", None, "Ray cluster address (e.g. auto); default: a local Ray on this machine.")
 flags.DEFINE_integer("num_cpus", None, "CPUs of the local Ray (default: all); trials run this many at a time.")
 
-DEFAULTS = {"agents": ["sdpg"], "risks": ["neutral"], "seeds": [0], "num_steps": 100_000, "eval_every": 10_000,
-            "eval_episodes": 10, "updates_per_step": 1.0, "min_replay_size": None, "checkpoint_every": 10_000,
-            "time_limit": None, "action_repeat": 1, "config": ""}
+DEFAULTS = {"agents": ["sdpg"], "risks": ["neutral"], "seeds": [0], "preset": "control", "num_steps": 100_000,
+            "eval_every": 10_000, "eval_episodes": 10, "updates_per_frame": None, "min_replay_size": None,
+            "checkpoint_every": 10_000, "time_limit": None, "action_repeat": None, "config": ""}
 KEYS = ["tasks"] + list(DEFAULTS)
 
 
@@ -77,6 +81,7 @@ def resolve():
   import risk
   from sdpg_control import envs
   from sdpg_control.experiments import ExperimentConfig, override_config
+  from sdpg_control.experiments import config as experiment_config
   from sdpg_control.experiments.sweep import Trial, trial_dir
 
   if not FLAGS.sweep_dir:
@@ -106,21 +111,22 @@ def resolve():
       measures.append(str(risk.parse(str(spec))))
     except ValueError as e:
       fail(str(e))
+  preset_name = grid["preset"]
+  if preset_name not in experiment_config.PRESETS:
+    fail(f"preset {preset_name!r} is not one of {', '.join(experiment_config.PRESETS)}")
+  preset = experiment_config.PRESETS[preset_name]
+  for key in ("updates_per_frame", "action_repeat"):
+    if grid[key] is None:
+      grid[key] = preset[key]
   configs = {}
   for name in agent_names:
     if name not in agents.AGENTS:
       fail(f"unknown agent {name!r}; allowed: {', '.join(agents.AGENTS)}")
     overrides = grid["config"].get(name, "") if isinstance(grid["config"], dict) else grid["config"]
     try:
-      configs[name] = override_config(agents.AGENTS[name][1](), overrides or "")
+      configs[name] = override_config(agents.PRESETS[name][preset_name], overrides or "")
     except ValueError as e:
       fail(f"config of {name}: {e}")
-  for key, low in (("num_steps", 1), ("eval_every", 1), ("eval_episodes", 1), ("checkpoint_every", 1),
-                   ("action_repeat", 1)):
-    if int(grid[key]) < low:
-      fail(f"{key} must be >= {low}, got {grid[key]}")
-  if float(grid["updates_per_step"]) <= 0:
-    fail(f"updates_per_step must be > 0, got {grid['updates_per_step']}")
   trials = []
   # Seed-major order: Ray starts trials in this order, so a sweep stopped part-way has every task x agent x risk at
   # its first seeds rather than every seed of the first task.
@@ -128,12 +134,15 @@ def resolve():
     for task in tasks:
       for name in agent_names:
         for measure in measures:
-          experiment = ExperimentConfig(
-              task=task, agent=name, risk=measure, seed=seed, num_steps=int(grid["num_steps"]),
-              eval_every=int(grid["eval_every"]), eval_episodes=int(grid["eval_episodes"]),
-              updates_per_step=float(grid["updates_per_step"]), min_replay_size=grid["min_replay_size"],
-              checkpoint_every=int(grid["checkpoint_every"]), action_repeat=int(grid["action_repeat"]),
-              time_limit=grid["time_limit"])
+          try:
+            experiment = ExperimentConfig(
+                task=task, agent=name, risk=measure, seed=seed, num_steps=grid["num_steps"],
+                eval_every=grid["eval_every"], eval_episodes=grid["eval_episodes"],
+                updates_per_frame=grid["updates_per_frame"], min_replay_size=grid["min_replay_size"],
+                checkpoint_every=grid["checkpoint_every"], action_repeat=grid["action_repeat"],
+                time_limit=grid["time_limit"])
+          except ValueError as e:
+            fail(f"trial {task} {name} {measure} seed {seed}: {e}")
           trials.append(Trial(experiment, functools.partial(agents.make_builder, name, configs[name]),
                               trial_dir(FLAGS.sweep_dir, experiment)))
   return trials

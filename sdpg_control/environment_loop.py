@@ -19,10 +19,18 @@ class EnvironmentLoop:
   rewards), ``episode_length``, ``steps_per_second`` and the cumulative counts ``{label}_steps`` and
   ``{label}_episodes``, plus the seconds spent in the environment, the actor and the updates, and, for environments
   that report risky events (``sdpg_control.envs.events``), ``risk_events``: how many the episode had.
+
+  Steps are counted in *frames* (raw simulator control steps, as the field reports them): each agent step of an
+  environment with action repeat k counts ``frames_per_step = k`` frames, so ``episode_length`` and
+  ``{label}_steps`` are 1000 per Control Suite episode whatever the repeat.
   """
 
   def __init__(self, environment: dm_env.Environment, actor: core.Actor, counter: Optional[counting.Counter] = None,
-               logger: Optional[loggers.Logger] = None, label: str = "train", should_update: bool = True):
+               logger: Optional[loggers.Logger] = None, label: str = "train", should_update: bool = True,
+               frames_per_step: int = 1):
+    if frames_per_step < 1:
+      raise ValueError(f"frames_per_step must be >= 1, got {frames_per_step}")
+    self._frames_per_step = int(frames_per_step)
     self._environment = environment
     self._actor = actor
     self._counter = counter if counter is not None else counting.Counter()
@@ -31,7 +39,7 @@ class EnvironmentLoop:
     self._should_update = should_update
 
   def run_episode(self, max_steps: Optional[int] = None) -> dict:
-    """Runs one episode (or until ``max_steps`` steps, leaving it unfinished); returns and logs its result."""
+    """Runs one episode (or until ``max_steps`` frames, leaving it unfinished); returns and logs its result."""
     start = time.perf_counter()
     env_time = actor_time = update_time = 0.0
     t0 = time.perf_counter()
@@ -54,8 +62,8 @@ class EnvironmentLoop:
       actor_time += (t1 - t0) + (t3 - t2)
       update_time += t4 - t3
       episode_return += float(timestep.reward)
-      episode_length += 1
-      self._counter.increment(**{f"{self._label}_steps": 1})
+      episode_length += self._frames_per_step
+      self._counter.increment(**{f"{self._label}_steps": self._frames_per_step})
     if timestep.last():
       self._counter.increment(**{f"{self._label}_episodes": 1})
     elapsed = time.perf_counter() - start
@@ -77,7 +85,7 @@ class EnvironmentLoop:
     return result
 
   def run(self, num_episodes: Optional[int] = None, num_steps: Optional[int] = None) -> list[dict]:
-    """Runs whole episodes until ``num_episodes`` episodes or at least ``num_steps`` steps are done."""
+    """Runs whole episodes until ``num_episodes`` episodes or at least ``num_steps`` frames are done."""
     if (num_episodes is None) == (num_steps is None):
       raise ValueError("give exactly one of num_episodes and num_steps")
     results, steps = [], 0

@@ -2,15 +2,18 @@
 from typing import Callable
 
 import jax
-import jax.numpy as jnp
 
 
 def behaviour_policy(apply_fn: Callable, sigma: float) -> Callable:
-  """``clip(pi(o) + sigma * N(0, I), -1, 1)``: Gaussian exploration on the canonical action (D4PG, SDPG)."""
+  """``pi(o) + sigma * N(0, I)``: Gaussian exploration on the canonical action (D4PG, SDPG).
+
+  The action is *not* clipped here: the environment's ``CanonicalAction`` wrapper clips it to [-1, 1], and replay
+  stores the unclipped action (as Acme), so the critic sees that pushing past the bound changes nothing.
+  """
 
   def policy(params, key, observation):
     action = apply_fn(params, observation)
-    return jnp.clip(action + sigma * jax.random.normal(key, action.shape, action.dtype), -1.0, 1.0)
+    return action + sigma * jax.random.normal(key, action.shape, action.dtype)
 
   return policy
 

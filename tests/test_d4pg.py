@@ -128,7 +128,7 @@ def test_save_restore_round_trip():
 def test_layernorm_network_option():
   learner = _learner(D4PGConfig(**{**TINY.__dict__, "network": "layernorm_mlp"}))
   assert np.isfinite(float(learner.step()["critic_loss"]))
-  with pytest.raises(ValueError, match="unknown network kind"):
+  with pytest.raises(ValueError, match="D4PGConfig.network = 'resnet' is not allowed"):
     _learner(D4PGConfig(**{**TINY.__dict__, "network": "resnet"}))
 
 

@@ -1,50 +1,70 @@
-"""D4PG hyperparameters; defaults and their sources are listed in agents/d4pg/README.md."""
+"""D4PG hyperparameters; defaults (the Control Suite recipe) and their sources are listed in agents/d4pg/README.md."""
 import dataclasses
-from typing import Optional
+from typing import ClassVar, Optional
+
+from sdpg_control.networks import NETWORK_KINDS
+from sdpg_control.validation import Choice, Float, Int, Optional as Maybe, Relation, Sizes, Validated, setting
 
 
 @dataclasses.dataclass(frozen=True)
-class D4PGConfig:
-  """Every hyperparameter of the D4PG agent."""
-  policy_hidden_sizes: tuple[int, ...] = (400, 300)
-  """Hidden layer sizes of the policy network (SDPG paper, shared by both agents)."""
-  critic_hidden_sizes: tuple[int, ...] = (400, 300)
-  """Hidden layer sizes of the critic network on (o, a) (SDPG paper)."""
-  network: str = "mlp"
-  """Torso kind: "mlp" (ReLU, the paper) or "layernorm_mlp" (Acme's control-suite networks)."""
-  num_atoms: int = 51
+class D4PGConfig(Validated):
+  """Every hyperparameter of the D4PG agent. Its defaults are the Control Suite recipe; ``PRESETS["paper"]`` is the
+  SDPG paper's D4PG."""
+  policy_hidden_sizes: tuple[int, ...] = setting((256, 256), Sizes())
+  """Hidden layer sizes of the policy network."""
+  critic_hidden_sizes: tuple[int, ...] = setting((256, 256), Sizes())
+  """Hidden layer sizes of the critic network on (o, a)."""
+  network: str = setting("layernorm_mlp", Choice(NETWORK_KINDS))
+  """Torso kind of both networks: "mlp" (ReLU, the paper) or "layernorm_mlp" (Acme's control-suite networks)."""
+  num_atoms: int = setting(51, Int(low=2))
   """Atoms of the categorical return distribution (D4PG paper, Acme)."""
-  vmin: float = -150.0
+  vmin: float = setting(-150.0, Float())
   """Lowest atom of the support (Acme's control-suite value)."""
-  vmax: float = 150.0
+  vmax: float = setting(150.0, Float())
   """Highest atom of the support (Acme's control-suite value)."""
-  policy_learning_rate: float = 1e-4
-  """Adam learning rate of the policy (Acme, SDPG paper)."""
-  critic_learning_rate: float = 1e-4
-  """Adam learning rate of the critic (Acme, SDPG paper)."""
-  batch_size: int = 256
+  policy_learning_rate: float = setting(3e-4, Float(low=0.0, high=1.0, low_open=True))
+  """Adam learning rate of the policy."""
+  critic_learning_rate: float = setting(3e-4, Float(low=0.0, high=1.0, low_open=True))
+  """Adam learning rate of the critic."""
+  batch_size: int = setting(256, Int(low=1))
   """Transitions per update (Acme, SDPG paper)."""
-  sigma: float = 0.3
-  """Std of the Gaussian exploration noise on canonical actions (Acme, SDPG paper)."""
-  discount: float = 0.99
-  """Per-step discount gamma (Acme, SDPG paper)."""
-  n_step: int = 5
-  """Steps of the n-step return (Acme)."""
-  target_update_period: int = 100
+  sigma: float = setting(0.2, Float(low=0.0))
+  """Std of the Gaussian exploration noise on canonical actions."""
+  discount: float = setting(0.99, Float(low=0.0, high=1.0))
+  """Per-step (per agent step) discount gamma."""
+  n_step: int = setting(3, Int(low=1))
+  """Steps of the n-step return."""
+  target_update_period: int = setting(100, Int(low=1))
   """Hard copy of online to target parameters every this many updates (Acme); ignored when target_update_tau is set."""
-  target_update_tau: Optional[float] = None
+  target_update_tau: Optional[float] = setting(0.005, Maybe(Float(low=0.0, high=1.0, low_open=True)))
   """If set, soft (Polyak) target updates with this rate every update instead of periodic copies."""
-  dqda_clipping: Optional[float] = 1.0
+  dqda_clipping: Optional[float] = setting(1.0, Maybe(Float(low=0.0, low_open=True)))
   """Clip dQ/da to L2 norm c in the DPG loss (rlax.dpg_loss; Acme clipping=True is c = 1); None disables."""
-  max_replay_size: int = 1_000_000
+  pre_tanh_bound: float = setting(3.0, Float(low=0.0, low_open=True))
+  """|u| of the policy's pre-tanh output beyond which the saturation penalty acts (tanh(3) = 0.995)."""
+  pre_tanh_penalty: float = setting(1.0, Float(low=0.0))
+  """Weight of sum_a relu(|u| - pre_tanh_bound)^2 in the actor loss (sdpg_control.saturation); 0 disables."""
+  max_replay_size: int = setting(1_000_000, Int(low=1))
   """Replay capacity (Acme, SDPG paper)."""
-  min_replay_size: int = 1000
+  min_replay_size: int = setting(1000, Int(low=1))
   """Transitions stored before learning starts (Acme)."""
-  clipped_support_warning: float = 0.05
+  clipped_support_warning: float = setting(0.05, Float(low=0.0, high=1.0))
   """Warn when the mean fraction of target mass clipped at the support's ends stays above this."""
 
-  def __post_init__(self):
-    if self.vmin >= self.vmax:
-      raise ValueError(f"vmin ({self.vmin}) must be below vmax ({self.vmax})")
-    if self.num_atoms < 2:
-      raise ValueError(f"num_atoms must be >= 2, got {self.num_atoms}")
+  RELATIONS: ClassVar[tuple] = (
+      Relation(("vmin", "vmax"), lambda c: c.vmin < c.vmax, "vmin < vmax"),
+      Relation(("batch_size", "min_replay_size"), lambda c: c.min_replay_size >= c.batch_size,
+               "min_replay_size >= batch_size"),
+      Relation(("min_replay_size", "max_replay_size"), lambda c: c.max_replay_size >= c.min_replay_size,
+               "max_replay_size >= min_replay_size"),
+  )
+
+
+PRESETS = {
+    "control": D4PGConfig(),
+    # The SDPG paper's D4PG baseline (400-300 ReLU, Adam 1e-4, exploration 0.3) with Acme's n-step 5 and periodic
+    # target copies, and no saturation penalty: the defaults before the recipe.
+    "paper": D4PGConfig(policy_hidden_sizes=(400, 300), critic_hidden_sizes=(400, 300), network="mlp",
+                        policy_learning_rate=1e-4, critic_learning_rate=1e-4, sigma=0.3, n_step=5,
+                        target_update_tau=None, pre_tanh_penalty=0.0),
+}

@@ -8,7 +8,7 @@ import rlax
 from agents.d4pg.config import D4PGConfig
 from agents.d4pg.networks import D4PGNetworks
 from risk import RiskMeasure
-from sdpg_control import types
+from sdpg_control import saturation, types
 
 
 def categorical_critic_loss(logits_tm1, r_t, d_t, logits_t, atoms):
@@ -59,10 +59,14 @@ def make_losses(networks: D4PGNetworks, config: D4PGConfig, risk_measure: RiskMe
     return risk_measure.from_categorical(probs, atoms), jnp.sum(probs * atoms)
 
   def actor(policy_params, critic_params, o_tm1):
-    a = networks.policy_apply(policy_params, o_tm1)
+    u = networks.policy_pre_tanh(policy_params, o_tm1)
+    a = jnp.tanh(u)
     (q, q_mean), dqda = jax.vmap(jax.value_and_grad(q_risk, argnums=2, has_aux=True), in_axes=(None, 0, 0))(
         critic_params, o_tm1, a)
     losses = jax.vmap(dpg_loss, in_axes=(0, 0, None))(a, dqda, config.dqda_clipping)
-    return jnp.mean(losses), {"q_risk": jnp.mean(q), "q_mean": jnp.mean(q_mean)}
+    if config.pre_tanh_penalty > 0.0:
+      losses = losses + config.pre_tanh_penalty * saturation.pre_tanh_penalty(u, config.pre_tanh_bound)
+    return jnp.mean(losses), {"q_risk": jnp.mean(q), "q_mean": jnp.mean(q_mean),
+                              **saturation.pre_tanh_metrics(jax.lax.stop_gradient(u))}
 
   return D4PGLosses(critic=critic, actor=actor)

@@ -11,9 +11,10 @@ from sdpg_control.specs import EnvironmentSpec
 
 
 class D4PGNetworks(NamedTuple):
-  """Pure init/apply pairs. policy_apply(params, o[..., O]) -> a[..., A] in [-1, 1];
-  critic_apply(params, o[..., O], a[..., A]) -> logits[..., K]; atoms [K] ascending."""
+  """Pure init/apply pairs. policy_pre_tanh(params, o[..., O]) -> u[..., A]; policy_apply = tanh(policy_pre_tanh)
+  -> a[..., A] in [-1, 1]; critic_apply(params, o[..., O], a[..., A]) -> logits[..., K]; atoms [K] ascending."""
   policy_init: Callable
+  policy_pre_tanh: Callable
   policy_apply: Callable
   critic_init: Callable
   critic_apply: Callable
@@ -26,7 +27,7 @@ def make_networks(spec: EnvironmentSpec, config: D4PGConfig) -> D4PGNetworks:
   def policy_fn(o):
     h = shared.make_torso(config.network, config.policy_hidden_sizes, name="policy_torso")(o)
     # Near-zero final layer (as Acme): the initial policy acts close to 0 and its tanh is not saturated.
-    return jnp.tanh(hk.Linear(act_dim, w_init=hk.initializers.VarianceScaling(1e-4), name="policy_head")(h))
+    return hk.Linear(act_dim, w_init=hk.initializers.VarianceScaling(1e-4), name="policy_head")(h)
 
   def critic_fn(o, a):
     h = shared.make_torso(config.network, config.critic_hidden_sizes, name="critic_torso")(
@@ -39,7 +40,8 @@ def make_networks(spec: EnvironmentSpec, config: D4PGConfig) -> D4PGNetworks:
   dummy_a = np.zeros((1, act_dim), np.float32)
   return D4PGNetworks(
       policy_init=lambda key: policy.init(key, dummy_o),
-      policy_apply=policy.apply,
+      policy_pre_tanh=policy.apply,
+      policy_apply=lambda params, o: jnp.tanh(policy.apply(params, o)),
       critic_init=lambda key: critic.init(key, dummy_o, dummy_a),
       critic_apply=critic.apply,
       atoms=jnp.linspace(config.vmin, config.vmax, config.num_atoms),

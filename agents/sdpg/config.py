@@ -1,6 +1,9 @@
-"""SDPG hyperparameters; defaults and their sources are listed in agents/sdpg/README.md."""
+"""SDPG hyperparameters; defaults (the Control Suite recipe) and their sources are listed in agents/sdpg/README.md."""
 import dataclasses
-from typing import Optional
+from typing import ClassVar, Optional
+
+from sdpg_control.networks import NETWORK_KINDS
+from sdpg_control.validation import Choice, Float, Int, Optional as Maybe, Relation, Sizes, Validated, setting
 
 NOISE_LAYERS = (1, 2)
 NOISE_MODES = ("add", "concat")
@@ -8,63 +11,70 @@ NORMALIZATIONS = ("none", "layernorm")
 
 
 @dataclasses.dataclass(frozen=True)
-class SDPGConfig:
-  """Every hyperparameter of the SDPG agent."""
-  policy_hidden_sizes: tuple[int, ...] = (400, 300)
-  """Hidden layer sizes of the policy network (paper, Section 4)."""
-  critic_hidden_sizes: tuple[int, int] = (400, 300)
+class SDPGConfig(Validated):
+  """Every hyperparameter of the SDPG agent. Its defaults are the Control Suite recipe; ``PRESETS["paper"]`` is the
+  paper's (and the authors' code's) settings."""
+  policy_hidden_sizes: tuple[int, ...] = setting((256, 256), Sizes())
+  """Hidden layer sizes of the policy network."""
+  critic_hidden_sizes: tuple[int, int] = setting((256, 256), Sizes(2, 2))
   """The generator critic's two hidden layers: observation-only first layer, then (h1, a, noise) (authors' code)."""
-  network: str = "mlp"
+  network: str = setting("layernorm_mlp", Choice(NETWORK_KINDS))
   """Policy torso kind: "mlp" (ReLU, the paper) or "layernorm_mlp" (Acme's)."""
-  num_samples: int = 51
+  num_samples: int = setting(51, Int(low=1))
   """n, the return samples generated per (o, a) for the loss and the actor (paper, Section 4)."""
-  noise_dim: int = 1
+  noise_dim: int = setting(1, Int(low=1))
   """Dimension of each noise sample q ~ N(0, I) (authors' code: one scalar per sample)."""
-  noise_layer: int = 2
+  noise_layer: int = setting(2, Choice(NOISE_LAYERS))
   """Critic layer the noise enters: 2 (authors' code, with the action) or 1 (with the observation)."""
-  noise_mode: str = "add"
-  """"add": its own linear map added to the layer's pre-activation (authors' code); "concat": one linear map of the
-  concatenated inputs (the same function class, initialised with the concatenation's fan-in)."""
-  normalization: str = "none"
-  """"none" (authors' code) or "layernorm" after each hidden linear layer of the critic and the policy."""
-  policy_learning_rate: float = 1e-4
-  """Adam learning rate alpha of the actor (paper)."""
-  critic_learning_rate: float = 1e-4
-  """Adam learning rate beta of the critic (paper)."""
-  batch_size: int = 256
+  noise_mode: str = setting("concat", Choice(NOISE_MODES))
+  """"add": its own linear map added to the layer's pre-activation, each map initialised with its own fan-in
+  (authors' code); "concat": the same function class, initialised as one linear map of the concatenated inputs (so
+  the action and noise weights are as small as the observation features' and the initial action gradient depends
+  on the state)."""
+  normalization: str = setting("layernorm", Choice(NORMALIZATIONS))
+  """"none" (authors' code) or "layernorm" after the critic's per-transition hidden layer (and the policy's layers
+  with network="mlp"); the per-sample layer stays un-normalised, on the fast chunked head."""
+  policy_learning_rate: float = setting(3e-4, Float(low=0.0, high=1.0, low_open=True))
+  """Adam learning rate alpha of the actor."""
+  critic_learning_rate: float = setting(3e-4, Float(low=0.0, high=1.0, low_open=True))
+  """Adam learning rate beta of the critic."""
+  batch_size: int = setting(256, Int(low=1))
   """M, transitions per update (paper)."""
-  sigma: float = 0.3
-  """Exploration constant delta: std of Gaussian noise on canonical actions (paper)."""
-  discount: float = 0.99
-  """Per-step discount gamma (authors' code)."""
-  n_step: int = 5
-  """Steps of the n-step return (authors' code, as D4PG)."""
-  target_update_tau: float = 0.001
-  """Soft target update rate per learner step (authors' code)."""
-  dqda_clipping: Optional[float] = None
+  sigma: float = setting(0.2, Float(low=0.0))
+  """Exploration constant delta: std of Gaussian noise on canonical actions."""
+  discount: float = setting(0.99, Float(low=0.0, high=1.0))
+  """Per-step (per agent step) discount gamma (authors' code)."""
+  n_step: int = setting(3, Int(low=1))
+  """Steps of the n-step return."""
+  target_update_tau: float = setting(0.005, Float(low=0.0, high=1.0, low_open=True))
+  """Soft target update rate per learner step."""
+  dqda_clipping: Optional[float] = setting(1.0, Maybe(Float(low=0.0, low_open=True)))
   """None (the paper): the actor differentiates rho(G(q | o, pi(o))) end to end. A number: each transition's action
-  gradient d rho / d a is clipped to that L2 norm first (as Acme's D4PG, rlax.dpg_loss); an option, not the paper."""
-  huber_threshold: float = 1.0
+  gradient d rho / d a is clipped to that L2 norm first (as Acme's D4PG, rlax.dpg_loss)."""
+  pre_tanh_bound: float = setting(3.0, Float(low=0.0, low_open=True))
+  """|u| of the policy's pre-tanh output beyond which the saturation penalty acts (tanh(3) = 0.995)."""
+  pre_tanh_penalty: float = setting(1.0, Float(low=0.0))
+  """Weight of sum_a relu(|u| - pre_tanh_bound)^2 in the actor loss (sdpg_control.saturation); 0 disables."""
+  huber_threshold: float = setting(1.0, Float(low=0.0, low_open=True))
   """zeta of the quantile Huber loss (paper)."""
-  max_replay_size: int = 1_000_000
+  max_replay_size: int = setting(1_000_000, Int(low=1))
   """Replay capacity R (paper; 2e5 for its Pendulum and LunarLander)."""
-  min_replay_size: int = 1000
+  min_replay_size: int = setting(1000, Int(low=1))
   """Transitions stored before learning starts (ours, as Acme's D4PG)."""
 
-  def __post_init__(self):
-    if self.num_samples < 1:
-      raise ValueError(f"num_samples must be >= 1, got {self.num_samples}")
-    if self.noise_dim < 1:
-      raise ValueError(f"noise_dim must be >= 1, got {self.noise_dim}")
-    if self.noise_layer not in NOISE_LAYERS:
-      raise ValueError(f"noise_layer must be one of {NOISE_LAYERS}, got {self.noise_layer}")
-    if self.noise_mode not in NOISE_MODES:
-      raise ValueError(f"noise_mode must be one of {NOISE_MODES}, got {self.noise_mode!r}")
-    if self.normalization not in NORMALIZATIONS:
-      raise ValueError(f"normalization must be one of {NORMALIZATIONS}, got {self.normalization!r}")
-    if len(self.critic_hidden_sizes) != 2:
-      raise ValueError(f"critic_hidden_sizes must have two sizes, got {self.critic_hidden_sizes}")
-    if self.dqda_clipping is not None and not self.dqda_clipping > 0.0:
-      raise ValueError(f"dqda_clipping must be None or > 0, got {self.dqda_clipping}")
-    if not 0.0 < self.target_update_tau <= 1.0:
-      raise ValueError(f"target_update_tau must be in (0, 1], got {self.target_update_tau}")
+  RELATIONS: ClassVar[tuple] = (
+      Relation(("batch_size", "min_replay_size"), lambda c: c.min_replay_size >= c.batch_size,
+               "min_replay_size >= batch_size"),
+      Relation(("min_replay_size", "max_replay_size"), lambda c: c.max_replay_size >= c.min_replay_size,
+               "max_replay_size >= min_replay_size"),
+  )
+
+
+PRESETS = {
+    "control": SDPGConfig(),
+    # The paper (Section 4) and the authors' code: 400-300 ReLU, Adam 1e-4, exploration 0.3, n-step 5, tau 0.001,
+    # no normalisation, the authors' critic initialisation, no gradient clipping, no saturation penalty.
+    "paper": SDPGConfig(policy_hidden_sizes=(400, 300), critic_hidden_sizes=(400, 300), network="mlp",
+                        noise_mode="add", normalization="none", policy_learning_rate=1e-4, critic_learning_rate=1e-4,
+                        sigma=0.3, n_step=5, target_update_tau=0.001, dqda_clipping=None, pre_tanh_penalty=0.0),
+}

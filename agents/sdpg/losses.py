@@ -9,7 +9,7 @@ import rlax
 from agents.sdpg.config import SDPGConfig
 from agents.sdpg.networks import SDPGNetworks
 from risk import RiskMeasure, measures
-from sdpg_control import types
+from sdpg_control import saturation, types
 
 
 def tau_hat(n: int):
@@ -90,16 +90,21 @@ def make_losses(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMe
 
   def actor(policy_params, critic_params, o_tm1, q):
     """-rho(G(q | o, pi(o))): its gradient is the DPG  grad_theta pi(o) . grad_a rho(z(a)) at a = pi(o)."""
-    a = networks.policy_apply(policy_params, o_tm1)
+    u = networks.policy_pre_tanh(policy_params, o_tm1)
+    a = jnp.tanh(u)
     if config.dqda_clipping is None:
       z = networks.critic_apply(critic_params, o_tm1, a, q)
       q_risk = risk_measure.from_samples(z)
-      return -jnp.mean(q_risk), {"q_risk": jnp.mean(q_risk), "q_mean": jnp.mean(z)}
-    # The same gradient through rlax's DPG loss, with each transition's d rho / d a clipped to an L2 norm first.
-    q_risk, vjp, z_mean = jax.vjp(lambda a: _risk_and_mean(networks, risk_measure, critic_params, o_tm1, a, q), a,
-                                  has_aux=True)
-    dqda = vjp(jnp.ones_like(q_risk))[0]                                     # [B, A]: rows are independent
-    losses = jax.vmap(rlax.dpg_loss, in_axes=(0, 0, None))(a, dqda, config.dqda_clipping)   # [B, A], per component
-    return jnp.mean(jnp.sum(losses, axis=-1)), {"q_risk": jnp.mean(q_risk), "q_mean": z_mean}
+      losses, q_mean = -q_risk, jnp.mean(z)
+    else:
+      # The same gradient through rlax's DPG loss, with each transition's d rho / d a clipped to an L2 norm first.
+      q_risk, vjp, q_mean = jax.vjp(lambda a: _risk_and_mean(networks, risk_measure, critic_params, o_tm1, a, q),
+                                    a, has_aux=True)
+      dqda = vjp(jnp.ones_like(q_risk))[0]                                   # [B, A]: rows are independent
+      losses = jnp.sum(jax.vmap(rlax.dpg_loss, in_axes=(0, 0, None))(a, dqda, config.dqda_clipping), axis=-1)
+    if config.pre_tanh_penalty > 0.0:
+      losses = losses + config.pre_tanh_penalty * saturation.pre_tanh_penalty(u, config.pre_tanh_bound)
+    return jnp.mean(losses), {"q_risk": jnp.mean(q_risk), "q_mean": q_mean,
+                              **saturation.pre_tanh_metrics(jax.lax.stop_gradient(u))}
 
   return SDPGLosses(critic=critic, actor=actor)

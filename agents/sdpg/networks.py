@@ -22,9 +22,10 @@ from sdpg_control.specs import EnvironmentSpec
 
 
 class SDPGNetworks(NamedTuple):
-  """policy_apply(params, o[..., O]) -> a[..., A];
+  """policy_pre_tanh(params, o[..., O]) -> u[..., A]; policy_apply = tanh(policy_pre_tanh) -> a[..., A];
   critic_apply(params, o[B, O], a[B, A], q[B, n, d]) -> z[B, n]."""
   policy_init: Callable
+  policy_pre_tanh: Callable
   policy_apply: Callable
   critic_init: Callable
   critic_apply: Callable
@@ -126,13 +127,14 @@ def make_networks(spec: EnvironmentSpec, config: SDPGConfig) -> SDPGNetworks:
     return hk.LayerNorm(-1, True, True, name=name)(x) if layernorm else x
 
   def policy_fn(o):
+    """o [..., O] -> the pre-tanh output u [..., A]."""
     if layernorm and config.network == "mlp":
       h = o
       for i, size in enumerate(config.policy_hidden_sizes):
         h = jax.nn.relu(norm(hk.Linear(size, name=f"policy_{i}")(h), f"policy_ln_{i}"))
     else:
       h = shared.make_torso(config.network, config.policy_hidden_sizes, name="policy_torso")(o)
-    return jnp.tanh(hk.Linear(act_dim, w_init=hk.initializers.VarianceScaling(1e-4), name="policy_head")(h))
+    return hk.Linear(act_dim, w_init=hk.initializers.VarianceScaling(1e-4), name="policy_head")(h)
 
   def critic_fn(o, a, q):
     """o [B, O], a [B, A], q [B, n, d] -> z [B, n]."""
@@ -145,10 +147,8 @@ def make_networks(spec: EnvironmentSpec, config: SDPGConfig) -> SDPGNetworks:
       w_a, _ = _linear_params(act_dim, h2_size, "critic_2a", fan_in, bias=False)
       w_q, _ = _linear_params(d, h2_size, "critic_2q", fan_in, bias=False)
       base = h1 @ w_h + a @ w_a + b2                                 # [B, H2], once per transition
-      if not layernorm:
-        w3, b3 = _linear_params(h2_size, 1, "critic_3")
-        return generator_head(base, q, w_q, w3[:, 0], b3[0])
-      h2 = jax.nn.relu(norm(base[:, None, :] + jnp.einsum("bnd,dh->bnh", q, w_q), "critic_ln_2"))
+      w3, b3 = _linear_params(h2_size, 1, "critic_3")
+      return generator_head(base, q, w_q, w3[:, 0], b3[0])
     else:
       n = q.shape[1]
       fan_in = (spec.obs_dim + d) if concat else None
@@ -157,8 +157,8 @@ def make_networks(spec: EnvironmentSpec, config: SDPGConfig) -> SDPGNetworks:
       pre1 = (o @ w_o + b1)[:, None, :] + jnp.einsum("bnd,dh->bnh", q, w_q)
       h1 = jax.nn.relu(norm(pre1, "critic_ln_1"))                    # [B, n, H1]
       a_n = jnp.broadcast_to(a[:, None, :], (a.shape[0], n, act_dim))
-      h2 = jax.nn.relu(norm(hk.Linear(h2_size, name="critic_2")(jnp.concatenate([h1, a_n], -1)), "critic_ln_2"))
-    return hk.Linear(1, name="critic_3")(h2)[..., 0]
+      h2 = jax.nn.relu(hk.Linear(h2_size, name="critic_2")(jnp.concatenate([h1, a_n], -1)))
+      return hk.Linear(1, name="critic_3")(h2)[..., 0]
 
   policy = hk.without_apply_rng(hk.transform(policy_fn))
   critic = hk.without_apply_rng(hk.transform(critic_fn))
@@ -167,7 +167,8 @@ def make_networks(spec: EnvironmentSpec, config: SDPGConfig) -> SDPGNetworks:
   dummy_q = np.zeros((1, 2, d), np.float32)
   return SDPGNetworks(
       policy_init=lambda key: policy.init(key, dummy_o),
-      policy_apply=policy.apply,
+      policy_pre_tanh=policy.apply,
+      policy_apply=lambda params, o: jnp.tanh(policy.apply(params, o)),
       critic_init=lambda key: critic.init(key, dummy_o, dummy_a, dummy_q),
       critic_apply=critic.apply,
       noise_dim=d,

@@ -5,38 +5,71 @@ import re
 import typing
 from typing import Any, Optional
 
+from sdpg_control.validation import Check, Choice, Float, Int, Optional as Maybe, Validated, setting
+
+
+def _known_task(name) -> bool:
+  from sdpg_control import envs  # the registry loads the Control Suite: only when a config is checked
+  envs.parse_task(name)
+  return True
+
+
+def _risk_spec(text) -> bool:
+  import risk
+  risk.parse(text)
+  return True
+
 
 @dataclasses.dataclass(frozen=True)
-class ExperimentConfig:
-  """Everything about a training run that is not a hyperparameter of the agent."""
-  task: str
+class ExperimentConfig(Validated):
+  """Everything about a training run that is not a hyperparameter of the agent.
+
+  Steps are *frames*: raw simulator control steps (1000 per Control Suite episode) whatever the action repeat, as
+  the field reports them; an agent step with ``action_repeat = k`` is k frames.
+  """
+  task: str = setting(dataclasses.MISSING, Check(_known_task, "a registered task name, with optional modifiers "
+                                                               "(sdpg_control.envs.all_tasks(), launch/run.py --list_tasks)"))
   """Registered task name (sdpg_control.envs.all_tasks())."""
-  agent: str = "sdpg"
+  agent: str = setting("sdpg", Choice(("sdpg", "d4pg")))
   """Agent name: sdpg or d4pg."""
-  risk: str = "neutral"
+  risk: str = setting("neutral", Check(_risk_spec, "a risk spec (risk.parse: neutral, cvar0.1, wang-0.75, ...)"))
   """Risk spec of the actor objective (risk.parse)."""
-  seed: int = 0
+  seed: int = setting(0, Int(low=0, high=2 ** 31 - 1))
   """Seeds the environments, the networks, replay sampling, exploration and generator noise."""
-  num_steps: int = 1_000_000
-  """Environment steps of training (the paper: 1e6)."""
-  eval_every: int = 10_000
-  """Environment steps between evaluations."""
-  eval_episodes: int = 10
+  num_steps: int = setting(1_000_000, Int(low=1))
+  """Frames of training."""
+  eval_every: int = setting(10_000, Int(low=1))
+  """Frames between evaluations."""
+  eval_episodes: int = setting(10, Int(low=1))
   """Deterministic-policy episodes per evaluation."""
-  updates_per_step: float = 1.0
-  """Learner updates per environment step (Algorithm 1 of the paper: one)."""
-  min_replay_size: Optional[int] = None
+  updates_per_frame: float = setting(1.0, Float(low=0.0, high=64.0, low_open=True))
+  """Learner updates per frame (the replay ratio; per agent step it is this times action_repeat)."""
+  min_replay_size: Optional[int] = setting(None, Maybe(Int(low=1)))
   """Transitions before learning starts; None takes the agent's config value."""
-  checkpoint_every: int = 50_000
-  """Environment steps between checkpoints (written at the next episode boundary)."""
-  keep_checkpoints: int = 3
+  checkpoint_every: int = setting(50_000, Int(low=1))
+  """Frames between checkpoints (written at the next episode boundary)."""
+  keep_checkpoints: int = setting(3, Int(low=1))
   """How many checkpoints to keep."""
-  action_repeat: int = 1
-  """Control steps each action is held for."""
-  time_limit: Optional[float] = None
-  """Episode length in seconds (None: the task's own, 1000 steps on most tasks)."""
-  learner_log_every: int = 1000
+  action_repeat: int = setting(2, Int(low=1, high=100))
+  """Control steps (frames) each action is held for."""
+  time_limit: Optional[float] = setting(None, Maybe(Float(low=0.0, low_open=True)))
+  """Episode length in seconds (None: the task's own, 1000 frames on most tasks)."""
+  learner_log_every: int = setting(1000, Int(low=1))
   """Learner updates between rows of learner.csv."""
+
+  @property
+  def updates_per_insert(self) -> float:
+    """The replay ratio per agent step (per inserted transition): updates_per_frame * action_repeat."""
+    return self.updates_per_frame * self.action_repeat
+
+
+PRESETS = {
+    # The Control Suite recipe (action repeat 2, 1 update per frame), agents/*/README.md.
+    "control": {"action_repeat": 2, "updates_per_frame": 1.0},
+    # The SDPG paper's Algorithm 1: no action repeat, one update per environment step.
+    "paper": {"action_repeat": 1, "updates_per_frame": 1.0},
+}
+"""The experiment side of each named preset (the agent side is ``agents.PRESETS``)."""
 
 
 def _split_top_level(text: str) -> list[str]:
@@ -117,3 +150,37 @@ def override_config(config, overrides: str):
       raise ValueError(f"unknown config field {key!r} for {type(config).__name__}.{hint} Allowed: {', '.join(names)}")
     changes[key] = _convert(key, value, hints[key])
   return dataclasses.replace(config, **changes)
+
+
+RUN_FORMAT = 2
+"""Version of a run folder's ``config.json``: 2 counts steps in frames and states the replay ratio per frame."""
+
+# Fields that run folders of format 1 did not have, with the values that reproduce what those runs did.
+_FORMAT_1_AGENT_DEFAULTS = {"pre_tanh_penalty": 0.0, "pre_tanh_bound": 3.0}
+
+
+class RunFormatError(ValueError):
+  """A run folder that this version cannot read correctly."""
+
+
+def upgrade_run_description(description: dict, where: str = "run") -> dict:
+  """A run's saved description (``config.json``, a checkpoint's copy) in the current format, or RunFormatError.
+
+  Format 1 (before steps counted frames) counted agent steps and stored ``updates_per_step``: with action repeat 1
+  those are frames and updates per frame, so it is read as is (its agent config gains the new fields with the values
+  that it ran with); with a larger repeat its step counts cannot be read as frames and the folder is refused.
+  """
+  if description.get("format", 1) == RUN_FORMAT:
+    return description
+  if description.get("format", 1) != 1:
+    raise RunFormatError(f"{where}: run format {description.get('format')!r} is not one this version reads "
+                         f"(format {RUN_FORMAT})")
+  experiment = dict(description["experiment"])
+  if experiment.get("action_repeat", 1) != 1:
+    raise RunFormatError(
+        f"{where} was written before steps counted frames: its {experiment['num_steps']} steps are agent steps at "
+        f"action_repeat={experiment['action_repeat']}, which this version cannot read as frames; retrain it (or "
+        "check out a version from before the frames change to read it)")
+  experiment["updates_per_frame"] = experiment.pop("updates_per_step", 1.0)
+  agent_config = {**_FORMAT_1_AGENT_DEFAULTS, **description["agent_config"]}
+  return {**description, "format": RUN_FORMAT, "experiment": experiment, "agent_config": agent_config}

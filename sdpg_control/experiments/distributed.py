@@ -2,7 +2,8 @@
 
 Each :class:`ActorWorker` is a Ray actor with its own environment (seed ``seed + 1000 * (i + 1)``, and a new seed each
 time it is restarted), its own exploration key and its own n-step adder. It acts with the behaviour policy and the
-latest policy parameters it was sent, and returns its n-step transitions in *chunks* of ``chunk_size`` env steps.
+latest policy parameters it was sent, and returns its n-step transitions in *chunks* of ``chunk_size`` agent steps
+(``chunk_size * action_repeat`` frames; every other count here is in frames).
 
 The learner process (:class:`DistributedExperiment`) keeps one ``collect`` call in flight per actor. When a chunk
 arrives it inserts the transitions into replay, runs the updates that the rate limiter now owes (the same count-based
@@ -25,7 +26,7 @@ import numpy as np
 from sdpg_control import actors, core, envs, specs, types
 from sdpg_control.experiments.builder import AgentBuilder
 from sdpg_control.experiments.config import ExperimentConfig
-from sdpg_control.experiments.run_experiment import Experiment
+from sdpg_control.experiments.run_experiment import DivergenceError, Experiment
 from sdpg_control.experiments.sweep import SINGLE_THREAD_ENV
 from sdpg_control.loggers import CSVLogger
 from sdpg_control.replay import NStepAdder
@@ -48,6 +49,7 @@ class ActorWorker:
     builder = builder_factory()
     agent_config = builder.config
     self._env = envs.make_environment(config.task, seed, config.action_repeat, config.time_limit)
+    self._frames_per_step = config.action_repeat
     spec = specs.make_environment_spec(self._env)
     self._chunk: list = []
     self._adder = NStepAdder(self._chunk.append, agent_config.n_step, agent_config.discount)
@@ -60,7 +62,8 @@ class ActorWorker:
     self.seed = seed
 
   def collect(self, num_steps: int, params=None) -> dict:
-    """Acts ``num_steps`` env steps (across episode ends); returns the chunk of transitions and finished episodes."""
+    """Acts ``num_steps`` agent steps (across episode ends); returns the chunk of transitions, its frames
+    (``env_steps``) and the finished episodes (lengths in frames)."""
     if params is not None:
       self._source.params = params
     if self._source.params is None:
@@ -75,7 +78,7 @@ class ActorWorker:
       self._timestep = self._env.step(action)
       self._actor.observe(action, self._timestep)
       self._episode_return += float(self._timestep.reward)
-      self._episode_length += 1
+      self._episode_length += self._frames_per_step
       if self._timestep.last():
         episode = {"episode_return": self._episode_return, "episode_length": self._episode_length}
         risk_events = envs.episode_risk_events(self._env)
@@ -85,7 +88,8 @@ class ActorWorker:
     transitions = self._chunk[:]
     self._chunk.clear()
     stacked = types.Transition(*(np.stack(field) for field in zip(*transitions))) if transitions else None
-    return {"transitions": stacked, "env_steps": num_steps, "episodes": episodes, "seed": self.seed}
+    return {"transitions": stacked, "env_steps": num_steps * self._frames_per_step, "episodes": episodes,
+            "seed": self.seed}
 
 
 class DistributedExperiment(Experiment):
@@ -147,7 +151,12 @@ class DistributedExperiment(Experiment):
         pending[self.workers[index].collect.remote(self.chunk_size, params_ref)] = index
         continue
       self._insert(index, chunk)
-      self.learning_actor.update()  # the updates the rate limiter owes after these inserts
+      try:
+        self.learning_actor.update()  # the updates the rate limiter owes after these inserts
+      except DivergenceError as e:
+        for worker in self.workers:
+          ray.kill(worker)
+        self._stop_diverged(e)
       steps = self.counter.get("train_steps")
       if self.progress:
         self.progress.update(steps)
@@ -162,9 +171,11 @@ class DistributedExperiment(Experiment):
       if steps - last_refresh[index] >= self.refresh_every:
         params_ref = self._params()
         fresh, last_refresh[index] = params_ref, steps
-      remaining = total - steps - len(pending) * self.chunk_size
+      frames_per_chunk = self.chunk_size * config.action_repeat
+      remaining = total - steps - len(pending) * frames_per_chunk  # frames not yet asked for
       if remaining > 0:
-        pending[self.workers[index].collect.remote(min(self.chunk_size, remaining), fresh)] = index
+        agent_steps = min(self.chunk_size, -(-remaining // config.action_repeat))
+        pending[self.workers[index].collect.remote(agent_steps, fresh)] = index
       elif not pending:
         break
     for worker in self.workers:

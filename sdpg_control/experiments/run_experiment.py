@@ -14,10 +14,23 @@ import risk
 from sdpg_control import actors, checkpointing, core, counting, environment_loop, envs, loggers, specs
 from sdpg_control.envs import state as env_state
 from sdpg_control.experiments.builder import AgentBuilder
-from sdpg_control.experiments.config import ExperimentConfig
+from sdpg_control.experiments.config import RUN_FORMAT, ExperimentConfig, RunFormatError, upgrade_run_description
 from sdpg_control.replay import NStepAdder, RateLimiter, ReplayBuffer
 
 CSV_LABELS = ("train", "eval", "learner")
+
+
+class DivergenceError(RuntimeError):
+  """Training produced a non-finite loss or gradient: the update number, the metric and its value are in the text."""
+
+
+def first_non_finite(metrics: dict):
+  """The (name, value) of the first non-finite metric (in name order), or None when every metric is finite."""
+  for name in sorted(metrics):
+    value = float(metrics[name])
+    if not np.isfinite(value):
+      return name, value
+  return None
 
 
 class LearningActor(core.Actor):
@@ -43,19 +56,30 @@ class LearningActor(core.Actor):
     self._actor.observe(action, next_timestep)
 
   def update(self):
+    """Runs the due updates; raises DivergenceError at the first one whose loss or gradient norm is not finite
+    (finite losses and gradients keep the parameters finite, so the metrics are the whole check)."""
     due = self._limiter.updates_due(self._counter.get("inserts"), self._counter.get("learner_steps"))
-    metrics = None
+    first = self._counter.get("learner_steps") + 1
+    all_metrics = []
     for _ in range(due):
       metrics = self._learner.step()
+      all_metrics.append(metrics)
       steps = self._counter.increment(learner_steps=1)["learner_steps"]
       if steps % self._log_every == 0:
         self.last_metrics = {k: float(v) for k, v in metrics.items()}
         self._logger.write({"env_steps": self._counter.get("train_steps"), "learner_steps": steps,
                             **self.last_metrics})
-    if metrics is not None:
+    if all_metrics:
       # JAX dispatches asynchronously: without this wait the update's compute would be charged to the next
-      # select_action (which needs the new parameters), and the loop's time split would be wrong.
-      jax.block_until_ready(metrics)
+      # select_action (which needs the new parameters), and the loop's time split would be wrong. Reading the
+      # scalars back is the wait, and checks them.
+      for offset, metrics in enumerate(jax.device_get(all_metrics)):
+        bad = first_non_finite(metrics)
+        if bad is not None:
+          raise DivergenceError(
+              f"training diverged at learner update {first + offset} ({self._counter.get('train_steps')} frames): "
+              f"{bad[0]} = {bad[1]}. Hint: lower the learning rates, check the reward scale and the D4PG support "
+              "(vmin/vmax), or resume from the last good checkpoint with other settings")
 
 
 class Progress:
@@ -106,17 +130,18 @@ class Experiment:
     self.eval_actor = actors.FeedForwardActor(builder.make_policy(self.spec, evaluation=True), self.learner,
                                               seed + 2, adder=None)
     min_replay = config.min_replay_size if config.min_replay_size is not None else agent_config.min_replay_size
-    self.limiter = RateLimiter(config.updates_per_step, max(min_replay, batch_size))
+    self.limiter = RateLimiter(config.updates_per_insert, max(min_replay, batch_size))
     os.makedirs(workdir, exist_ok=True)
     self.checkpointer = checkpointing.Checkpointer(os.path.join(workdir, "checkpoints"), config.keep_checkpoints)
     self._logs = {label: loggers.CSVLogger(workdir, label) for label in CSV_LABELS}
     self.learning_actor = LearningActor(self.actor, self.learner, self.limiter, self.counter, self._logs["learner"],
                                         config.learner_log_every)
     self.train_loop = environment_loop.EnvironmentLoop(self.env, self.learning_actor, self.counter,
-                                                       label="train")
+                                                       label="train", frames_per_step=config.action_repeat)
     self.eval_counter = counting.Counter()
     self.eval_loop = environment_loop.EnvironmentLoop(self.eval_env, self.eval_actor, self.eval_counter,
-                                                      label="eval", should_update=False)
+                                                      label="eval", should_update=False,
+                                                      frames_per_step=config.action_repeat)
     self.progress = Progress(config.num_steps) if progress else None
     self._next_eval = 0
     self._last_checkpoint = 0
@@ -128,7 +153,7 @@ class Experiment:
 
   # --- the resolved config --------------------------------------------------------------------------------------
   def describe(self) -> dict:
-    return {"experiment": dataclasses.asdict(self.config), "agent": self.builder.name,
+    return {"format": RUN_FORMAT, "experiment": dataclasses.asdict(self.config), "agent": self.builder.name,
             "agent_config": dataclasses.asdict(self.builder.config), "risk": str(self.measure),
             "jax": jax.__version__}
 
@@ -163,7 +188,10 @@ class Experiment:
     if path is None:
       raise checkpointing.CheckpointError(f"no checkpoint in {self.checkpointer.directory}")
     tree = checkpointing.load(path)
-    saved = json.loads(tree["describe"])
+    try:
+      saved = upgrade_run_description(json.loads(tree["describe"]), path)
+    except RunFormatError as e:
+      raise checkpointing.CheckpointError(str(e)) from None
     mine = json.loads(json.dumps(self.describe()))  # tuples become lists, as in the saved copy
     for key in ("agent", "agent_config", "risk"):
       if saved[key] != mine[key]:
@@ -240,7 +268,10 @@ class Experiment:
     self._evaluate_if_due()  # at step 0
     while self.counter.get("train_steps") < total:
       steps = self.counter.get("train_steps")
-      result = self.train_loop.run_episode(max_steps=total - steps)
+      try:
+        result = self.train_loop.run_episode(max_steps=total - steps)
+      except DivergenceError as e:
+        self._stop_diverged(e)
       self._logs["train"].write({"env_steps": result["train_steps"], "episodes": result["train_episodes"],
                                  "learner_steps": self.counter.get("learner_steps"),
                                  "episode_return": result["episode_return"],
@@ -259,6 +290,15 @@ class Experiment:
       if self.counter.get("train_steps") - self._last_checkpoint >= config.checkpoint_every:
         self.save_checkpoint()
     return self._finish()
+
+  def _stop_diverged(self, error: DivergenceError):
+    """Closes the logs and re-raises ``error`` naming the last good checkpoint; nothing more is written."""
+    for logger in self._logs.values():
+      logger.close()
+    latest = self.checkpointer.latest()
+    where = (f"the last good checkpoint, {latest}, is intact (resume with --resume)" if latest else
+             "no checkpoint had been written yet")
+    raise DivergenceError(f"{error}; {where}") from None
 
   def _finish(self) -> dict:
     """The final evaluation and checkpoint, the report and the curve; closes the logs."""

@@ -1,0 +1,26 @@
+"""Keeping a tanh policy out of irreversible saturation: a penalty on the pre-tanh output, and its metrics.
+
+A deterministic policy ``a = tanh(u)`` whose pre-activation ``u`` drifts past about 9 outputs exactly +-1 in float32,
+where ``1 - tanh(u)**2`` is exactly 0: no actor gradient reaches it again, whatever the critic learns. The penalty
+``c * sum_a relu(|u_a| - bound)**2`` (mean over the batch) holds ``|u|`` near ``bound`` (tanh(3) = 0.995), where the
+gradient is small but not zero (``1 - tanh(3)**2 = 0.0099``), so a critic that changes its mind can pull the action
+back. Inside ``[-bound, bound]`` the penalty is exactly zero and changes nothing.
+"""
+import jax.numpy as jnp
+
+
+def pre_tanh_penalty(u, bound: float):
+  """``sum_a relu(|u_a| - bound)**2`` of each row: u [..., A] -> [...]."""
+  excess = jnp.maximum(jnp.abs(u) - bound, 0.0)
+  return jnp.sum(excess * excess, axis=-1)
+
+
+def pre_tanh_metrics(u) -> dict:
+  """Saturation metrics of a batch of pre-activations u [B, A] for learner.csv.
+
+  ``actions_at_bound``: the share of components whose float32 tanh is exactly +-1 (a dead gradient);
+  ``pre_tanh_p50`` / ``pre_tanh_p99``: percentiles of ``|u|`` over all components.
+  """
+  magnitude = jnp.abs(u).reshape(-1)
+  p50, p99 = jnp.percentile(magnitude, jnp.array([50.0, 99.0]))
+  return {"actions_at_bound": jnp.mean(jnp.abs(jnp.tanh(u)) == 1.0), "pre_tanh_p50": p50, "pre_tanh_p99": p99}

@@ -1,0 +1,195 @@
+"""The learning-recipe fixes: no irreversible tanh saturation, the unclipped action stored, frames as the unit,
+old run folders read or refused, the SDPG critic's initial push, and a diverging run that stops cleanly."""
+import json
+import os
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import agents
+import risk
+from agents.d4pg import D4PGConfig
+from agents.d4pg import losses as d4pg_losses
+from agents.d4pg.networks import make_networks as d4pg_networks
+from agents.sdpg import SDPGConfig
+from agents.sdpg import losses as sdpg_losses
+from agents.sdpg.networks import make_networks as sdpg_networks
+from sdpg_control import checkpointing, counting, environment_loop, policies, saturation
+from sdpg_control.experiments import Experiment, ExperimentConfig
+from sdpg_control.experiments import config as experiment_config
+from sdpg_control.experiments.run_experiment import DivergenceError
+from sdpg_control.replay import NStepAdder, ReplayBuffer
+from sdpg_control.testing import agents as agent_testing
+from sdpg_control.testing import fakes
+
+SDPG_TINY = SDPGConfig(policy_hidden_sizes=(16, 16), critic_hidden_sizes=(16, 12), num_samples=7, batch_size=8)
+D4PG_TINY = D4PGConfig(policy_hidden_sizes=(16, 16), critic_hidden_sizes=(16, 16), num_atoms=11, vmin=-10.0,
+                       vmax=10.0, batch_size=8)
+
+
+def test_pre_tanh_penalty_by_hand():
+  # bound 3: |u| = 4, 2.5, 5 exceed it by 1, 0, 2 -> 1 + 0 + 4 = 5; the second row is inside: 0.
+  u = jnp.array([[4.0, -2.5, -5.0], [0.5, -3.0, 2.9]])
+  np.testing.assert_allclose(saturation.pre_tanh_penalty(u, 3.0), [5.0, 0.0])
+
+
+def test_pre_tanh_metrics_by_hand():
+  # float32 tanh(10) is exactly 1 (dead gradient), tanh(3) is not: 1 of 4 components at the bound.
+  u = jnp.array([[10.0, 3.0], [-1.0, 0.0]])
+  m = saturation.pre_tanh_metrics(u)
+  assert float(m["actions_at_bound"]) == 0.25
+  assert float(m["pre_tanh_p50"]) == pytest.approx(2.0)  # median of 0, 1, 3, 10
+  assert float(m["pre_tanh_p99"]) == pytest.approx(3.0 + 0.97 * 7.0)  # 99th: 3 + (3 * 0.99 - 2) * (10 - 3)
+
+
+def _saturate(policy_params, value):
+  """Sets the policy head's bias to ``value``: every pre-tanh output is about ``value``."""
+  return jax.tree_util.tree_map_with_path(
+      lambda path, x: jnp.full_like(x, value) if "policy_head" in str(path) and "'b'" in str(path) else x,
+      policy_params)
+
+
+@pytest.mark.parametrize("agent", ["d4pg", "sdpg"])
+def test_a_saturated_policy_gets_a_gradient_back_only_with_the_penalty(agent):
+  spec = agent_testing.fake_spec()
+  o = agent_testing.random_transitions(spec, 8).observation
+  grads = {}
+  for penalty in (0.0, 1.0):
+    if agent == "d4pg":
+      config = D4PGConfig(**{**D4PG_TINY.__dict__, "pre_tanh_penalty": penalty})
+      nets = d4pg_networks(spec, config)
+      actor = d4pg_losses.make_losses(nets, config, risk.parse("neutral")).actor
+      call = lambda p, c: actor(p, c, o)
+    else:
+      config = SDPGConfig(**{**SDPG_TINY.__dict__, "pre_tanh_penalty": penalty})
+      nets = sdpg_networks(spec, config)
+      actor = sdpg_losses.make_losses(nets, config, risk.parse("neutral")).actor
+      q = jax.random.normal(jax.random.PRNGKey(2), (8, 7, 1))
+      call = lambda p, c: actor(p, c, o, q)
+    policy_params = _saturate(nets.policy_init(jax.random.PRNGKey(0)), 12.0)  # tanh(12) == 1 in float32
+    critic_params = nets.critic_init(jax.random.PRNGKey(1))
+    (_, aux), g = jax.value_and_grad(call, has_aux=True)(policy_params, critic_params)
+    assert float(aux["actions_at_bound"]) == 1.0
+    grads[penalty] = g["policy_head"]["b"]
+  np.testing.assert_array_equal(grads[0.0], 0.0)   # without the penalty the gradient is dead for good
+  # with it: d/du of relu(u - 3)^2 = 2 * 9 = 18 per transition and component, averaged over the batch -> 18
+  # (u is 12 plus the near-zero head weights times the torso features, hence the tolerance)
+  np.testing.assert_allclose(grads[1.0], 18.0, rtol=1e-3)
+
+
+def test_behaviour_policy_returns_the_unclipped_action_and_replay_stores_it():
+  policy = policies.behaviour_policy(lambda params, o: jnp.full((2,), 0.9), sigma=1.0)
+  key = jax.random.PRNGKey(0)
+  action = np.asarray(policy(None, key, None))
+  expected = 0.9 + np.asarray(jax.random.normal(key, (2,)))
+  np.testing.assert_allclose(action, expected, rtol=1e-6)
+  assert np.max(np.abs(action)) > 1.0  # this key's noise pushes past the bound (checked, not assumed)
+  buffer = ReplayBuffer(10, 3, 2)
+  adder = NStepAdder(buffer.add, 1, 0.99)
+  env = fakes.FakeEnvironment(obs_dim=3, act_dim=2, episode_length=2)
+  adder.add_first(env.reset())
+  adder.add(action, env.step(action))  # the environment's wrapper clips what it applies; replay keeps this
+  np.testing.assert_allclose(buffer.sample(1).action[0], action)
+
+
+def test_loop_counts_frames():
+  env = fakes.FakeEnvironment(episode_length=5)
+  counter = counting.Counter()
+
+  class Still:
+    def select_action(self, o): return np.zeros(2, np.float32)
+    def observe_first(self, t): pass
+    def observe(self, a, t): pass
+    def update(self): pass
+
+  loop = environment_loop.EnvironmentLoop(env, Still(), counter, frames_per_step=2)
+  result = loop.run_episode()
+  assert result["episode_length"] == 10 and counter.get("train_steps") == 10  # 5 agent steps x 2 frames
+  with pytest.raises(ValueError, match="frames_per_step"):
+    environment_loop.EnvironmentLoop(env, Still(), frames_per_step=0)
+
+
+def _tiny_experiment(workdir, **overrides):
+  config = ExperimentConfig(**{"task": "cartpole_balance", "agent": "d4pg", "num_steps": 400, "eval_every": 200,
+                               "eval_episodes": 1, "min_replay_size": 20, "checkpoint_every": 100,
+                               "time_limit": 1.0, "learner_log_every": 10, **overrides})
+  return Experiment(config, agents.make_builder("d4pg", D4PG_TINY), str(workdir), progress=False)
+
+
+def test_experiment_counts_frames_and_the_ratio_per_frame(tmp_path):
+  # cartpole_balance for 1 s = 100 frames per episode; action repeat 2 -> 50 agent steps (inserts) per episode.
+  exp = _tiny_experiment(tmp_path, action_repeat=2, updates_per_frame=0.5)
+  exp.run()
+  rows = open(tmp_path / "train.csv").read().splitlines()
+  header = rows[0].split(",")
+  lengths = [int(float(r.split(",")[header.index("episode_length")])) for r in rows[1:]]
+  assert lengths == [100] * 4 and exp.counter.get("train_steps") == 400
+  # 400 frames = 200 inserts; updates per insert = 0.5 * 2 = 1; due after the 20-insert warm-up: 200 - 20 + 1 = 181
+  assert exp.counter.get("inserts") == 200 and exp.counter.get("learner_steps") == 181
+  assert json.load(open(tmp_path / "eval_report.json"))["env_steps"] == 400
+
+
+def test_old_run_folders_are_read_with_action_repeat_1_and_refused_otherwise():
+  old = {"experiment": {"task": "walker_walk", "num_steps": 1000, "updates_per_step": 0.125, "action_repeat": 1},
+         "agent": "sdpg", "agent_config": {"batch_size": 256}, "risk": "neutral"}
+  new = experiment_config.upgrade_run_description(old)
+  assert new["format"] == experiment_config.RUN_FORMAT
+  assert new["experiment"]["updates_per_frame"] == 0.125 and "updates_per_step" not in new["experiment"]
+  assert new["agent_config"]["pre_tanh_penalty"] == 0.0  # what the old run trained with
+  old["experiment"]["action_repeat"] = 2
+  with pytest.raises(experiment_config.RunFormatError, match="agent steps at action_repeat=2"):
+    experiment_config.upgrade_run_description(old, "runs/x/config.json")
+
+
+def test_recipe_init_makes_the_sdpg_critic_push_depend_more_on_the_state():
+  # The share of states whose initial dE[z]/da has the majority sign, per action component (0.5: none in common).
+  # Measured on walker_walk (benchmarks/critic_init_push.py); here on fixed random states of a 12-dim task.
+  spec = agent_testing.fake_spec(obs_dim=12, act_dim=4)
+  states = jnp.asarray(np.random.default_rng(0).normal(size=(500, 12)).astype(np.float32))
+  q = jax.random.normal(jax.random.PRNGKey(7), (1, 51, 1))
+  agreement = {}
+  for mode in ("add", "concat"):
+    config = SDPGConfig(**{**agents.PRESETS["sdpg"]["control"].__dict__, "noise_mode": mode})
+    nets = sdpg_networks(spec, config)
+    mean_z = lambda p, o, a: jnp.mean(nets.critic_apply(p, o[None], a[None], q))
+    grad = jax.vmap(jax.grad(mean_z, argnums=2), in_axes=(None, 0, None))
+    values = []
+    for seed in range(3):
+      g = np.asarray(grad(nets.critic_init(jax.random.PRNGKey(seed)), states, jnp.zeros(4)))
+      positive = np.mean(g > 0, axis=0)
+      values.append(np.mean(np.maximum(positive, 1 - positive)))
+    agreement[mode] = float(np.mean(values))
+  assert agreement["concat"] < agreement["add"] - 0.03, agreement
+
+
+class _Poisoned:
+  """Wraps a learner: from update ``at`` on, its critic loss is NaN (an injected divergence)."""
+
+  def __init__(self, learner, at):
+    self._learner, self._at, self._steps = learner, at, 0
+
+  def __getattr__(self, name):
+    return getattr(self._learner, name)
+
+  def step(self):
+    self._steps += 1
+    metrics = dict(self._learner.step())
+    if self._steps >= self._at:
+      metrics["critic_loss"] = jnp.float32(np.nan)
+    return metrics
+
+
+def test_a_diverging_run_stops_with_the_update_and_keeps_the_last_good_checkpoint(tmp_path):
+  exp = _tiny_experiment(tmp_path, action_repeat=1, updates_per_frame=1.0, num_steps=1000)
+  # 20-insert warm-up, 1 update per frame: update 200 happens at frame 219, after the checkpoint at frame 200.
+  exp.learning_actor._learner = _Poisoned(exp.learner, at=200)
+  with pytest.raises(DivergenceError) as info:
+    exp.run()
+  message = str(info.value)
+  assert "learner update 200" in message and "critic_loss = nan" in message and "Hint" in message
+  latest = exp.checkpointer.latest()
+  assert latest.endswith("ckpt_0000000200.npz") and latest in message
+  checkpointing.load(latest)  # intact
+  assert not os.path.exists(tmp_path / "eval_report.json")  # no final report from a diverged run
