@@ -41,11 +41,12 @@ def _run(num_actors, chunk_size, updates_per_step, steps):
   total = FLAGS.warmup + steps
   marks = []
   config = ExperimentConfig(task=FLAGS.task, agent="sdpg", seed=0, num_steps=total, eval_every=10 ** 9,
-                            eval_episodes=1, updates_per_step=updates_per_step, checkpoint_every=10 ** 9,
-                            learner_log_every=10 ** 9)
+                            eval_episodes=1, updates_per_frame=updates_per_step, action_repeat=1,
+                            checkpoint_every=10 ** 9, learner_log_every=10 ** 9)
   with tempfile.TemporaryDirectory() as workdir:
     experiment = DistributedExperiment(
-        config, functools.partial(agents.make_builder, "sdpg"), workdir, num_actors=num_actors,
+        config, functools.partial(agents.make_builder, "sdpg", agents.PRESETS["sdpg"]["paper"]), workdir,
+        num_actors=num_actors,
         chunk_size=chunk_size, refresh_every=1000, progress=False,
         on_chunk=lambda e: marks.append((time.perf_counter(), e.counter.get("train_steps"),
                                          e.counter.get("learner_steps"))))

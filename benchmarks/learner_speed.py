@@ -6,6 +6,7 @@ Both agents use their default widths (400/300), n = 51 samples / 51 atoms, on wa
 observation, 6-dim action) and random batches. Each measurement times ``--updates`` jitted updates after a warm-up;
 the agents alternate within every repeat so both see the same machine load, and the median over repeats is reported.
 """
+import dataclasses
 import json
 import os
 import platform
@@ -16,9 +17,10 @@ from absl import app, flags
 import jax
 import numpy as np
 
+import agents
 import risk
-from agents.d4pg import D4PGBuilder, D4PGConfig
-from agents.sdpg import SDPGBuilder, SDPGConfig
+from agents.d4pg import D4PGBuilder
+from agents.sdpg import SDPGBuilder
 from dm_env import specs as dm_specs
 from sdpg_control import specs, types
 from sdpg_control.experiments import sweep
@@ -30,6 +32,12 @@ flags.DEFINE_integer("repeats", 3, "Repeats (the median is reported).")
 flags.DEFINE_string("risk", "neutral", "Actor risk measure of both agents.")
 flags.DEFINE_string("out", "", "Write the results as JSON here.")
 
+
+
+def paper_config(agent: str, batch_size: int):
+  """The agent's paper preset (400-300 networks) at ``batch_size`` (the warm-up raised to at least one batch)."""
+  return dataclasses.replace(agents.PRESETS[agent]["paper"], batch_size=batch_size,
+                             min_replay_size=max(1000, batch_size))
 
 def walker_spec(obs_dim=24, act_dim=6):
   return specs.EnvironmentSpec(
@@ -73,8 +81,8 @@ def main(argv):
              "processor": platform.processor(), "cpu_count": os.cpu_count(), "updates": FLAGS.updates,
              "repeats": FLAGS.repeats, "risk": FLAGS.risk, "date": time.strftime("%Y-%m-%d"), "runs": []}
   for batch_size in [int(b) for b in FLAGS.batch_sizes]:
-    sdpg = make_timer(SDPGBuilder(SDPGConfig(batch_size=batch_size)), spec, batch_size, measure)
-    d4pg = make_timer(D4PGBuilder(D4PGConfig(batch_size=batch_size)), spec, batch_size, measure)
+    sdpg = make_timer(SDPGBuilder(paper_config("sdpg", batch_size)), spec, batch_size, measure)
+    d4pg = make_timer(D4PGBuilder(paper_config("d4pg", batch_size)), spec, batch_size, measure)
     rows = []
     for r in range(FLAGS.repeats):
       d, s = d4pg(FLAGS.updates), sdpg(FLAGS.updates)

@@ -3,16 +3,18 @@
   python launch/sweep.py --sweep_dir=runs/learning --grid=benchmarks/learning_grid.yaml       # trains (resumable)
   python benchmarks/learning.py --sweep_dir=runs/learning --out_dir=benchmarks/results/learning
 
-Reads every run folder ``<sweep_dir>/<task>/<agent>_<risk>_seed<k>/`` of the sweep (finished or not) and the
+Steps are frames (raw simulator steps). Reads every run folder ``<sweep_dir>/<task>/<agent>_<risk>_seed<k>/`` of
+the sweep (finished or not), of the ``--extra_sweeps`` (the paper preset's sweep, the peer's runs), and the
 published D4PG scores (``../shared/reference/dmc_proprio-d4pg.json.gz``: DreamerV3's release, 10 seeds per task), and
 writes to ``--out_dir``:
 
 - ``evaluations.csv``: every evaluation point of every run (task, agent, risk, seed, env_steps, learner_steps,
   return_mean, return_std, return_cvar_0.1);
-- ``budgets.csv`` / ``budgets.md``: at each budget (100k, 250k, 500k env steps) the mean +- std over seeds of each
+- ``budgets.csv`` / ``budgets.md``: at each budget (100k, 250k, 500k frames) the mean +- std over seeds of each
   agent's evaluation return at that step and of its mean evaluation return up to it (the area under the curve, for
-  sample efficiency), with the number of seeds that reached it, and the published D4PG's return at that step;
-- ``learning_curves.png``: a panel per task, mean +- std over seeds per agent, the published D4PG curve dashed;
+  sample efficiency), with the number of seeds that reached it, and the published D4PG's and SAC's return there;
+- ``learning_curves.png``: a panel per task, mean +- std over seeds per agent, the published D4PG curve dashed and
+  the published SAC (SimBa release) dotted;
 - ``runs/<task>/<run>/``: each run's raw outputs (config.json, eval.csv, train.csv, learner.csv and, once finished,
   eval_report.json; evaluation_report.json where ``launch/evaluate.py --workdir=<run>`` was run), without its
   checkpoints.
@@ -45,11 +47,27 @@ flags.DEFINE_string("sweep_dir", "runs/learning", "The sweep's folder (<task>/<a
 flags.DEFINE_string("out_dir", "benchmarks/results/learning", "Where the results go.")
 flags.DEFINE_string("reference", os.path.join(os.path.dirname(ROOT), "shared", "reference",
                                               "dmc_proprio-d4pg.json.gz"), "Published D4PG scores (JSON, gzip).")
-flags.DEFINE_list("budgets", ["100000", "250000", "500000"], "Env-step budgets of the table.")
+flags.DEFINE_list("budgets", ["100000", "250000", "500000"], "Frame budgets of the table.")
+flags.DEFINE_list("extra_sweeps", [], "More sweeps as label:folder (or folder): their agents appear as "
+                  "<label>_<agent>, e.g. paper:runs/learning_paper, or the peer's runs/peer.")
+flags.DEFINE_string("sac_reference", os.path.join(os.path.dirname(ROOT), "shared", "reference",
+                                                  "sac_simba_release.csv"),
+                    "Published SAC scores (SimBa release CSV: task, seed, frames, return); empty to leave out.")
 
 
-def read_runs(sweep_dir: str) -> list[dict]:
-  """Every evaluation point of every run folder under ``sweep_dir``, as rows sorted by task, agent, risk, seed, step."""
+def parse_sweeps(main_dir: str, extra: list[str]) -> list[tuple[str, str]]:
+  """[(label, folder)]: the main sweep unlabelled, then each ``label:folder`` (or ``folder``) of ``extra``."""
+  out = [("", main_dir)]
+  for item in extra:
+    label, sep, folder = item.partition(":")
+    out.append((label, folder) if sep else ("", label))
+  return out
+
+
+def read_runs(sweep_dir: str, label: str = "") -> list[dict]:
+  """Every evaluation point of every run folder under ``sweep_dir``, as rows sorted by task, agent, risk, seed, step.
+
+  Steps are frames. With a ``label``, each agent is named ``<label>_<agent>``; ``run_dir`` is the run's folder."""
   rows = []
   for task in sorted(os.listdir(sweep_dir)):
     task_dir = os.path.join(sweep_dir, task)
@@ -60,12 +78,13 @@ def read_runs(sweep_dir: str) -> list[dict]:
       path = os.path.join(task_dir, run, "eval.csv")
       if not match or not os.path.exists(path):
         continue
+      agent = f"{label}_{match['agent']}" if label else match["agent"]
       with open(path, newline="") as f:
         for r in csv.DictReader(f):
-          rows.append({"task": task, "agent": match["agent"], "risk": match["risk"], "seed": int(match["seed"]),
+          rows.append({"task": task, "agent": agent, "risk": match["risk"], "seed": int(match["seed"]),
                        "env_steps": int(r["env_steps"]), "learner_steps": int(r["learner_steps"]),
                        "return_mean": float(r["return_mean"]), "return_std": float(r["return_std"]),
-                       "return_cvar_0.1": float(r["return_cvar_0.1"])})
+                       "return_cvar_0.1": float(r["return_cvar_0.1"]), "run_dir": os.path.join(task_dir, run)})
   rows.sort(key=lambda r: (r["task"], r["agent"], r["risk"], r["seed"], r["env_steps"]))
   return rows
 
@@ -80,6 +99,21 @@ def load_reference(path: str) -> dict[str, list[tuple[np.ndarray, np.ndarray]]]:
     order = np.argsort(np.asarray(e["xs"], np.float64), kind="stable")
     curves.setdefault(task, []).append((np.asarray(e["xs"], np.float64)[order],
                                         np.asarray(e["ys"], np.float64)[order]))
+  return curves
+
+
+def load_sac_reference(path: str) -> dict[str, list[tuple[np.ndarray, np.ndarray]]]:
+  """{task: [(frames [K_s], returns [K_s]) per seed]} from the SimBa release's SAC CSV (task, seed, frames, return)."""
+  if not path or not os.path.exists(path):
+    return {}
+  by_seed: dict = {}
+  with open(path, newline="") as f:
+    for r in csv.DictReader(f):
+      by_seed.setdefault((r["task"], r["seed"]), []).append((float(r["frames"]), float(r["return"])))
+  curves: dict = {}
+  for (task, _), points in sorted(by_seed.items()):
+    points.sort()
+    curves.setdefault(task, []).append((np.array([p[0] for p in points]), np.array([p[1] for p in points])))
   return curves
 
 
@@ -118,9 +152,9 @@ def runs_auc(rows: list[dict], task: str, agent: str, risk: str, step: int) -> n
   return np.asarray(values, np.float64)
 
 
-def budget_table(rows: list[dict], reference: dict, budgets: list[int]) -> list[dict]:
+def budget_table(rows: list[dict], reference: dict, budgets: list[int], sac: dict = None) -> list[dict]:
   """One row per task x budget: each agent's mean, std and seeds at that step and of its area under the curve up to
-  it (:func:`runs_auc`), and the published D4PG's return at that step."""
+  it (:func:`runs_auc`), and the published D4PG's (and SAC's, where given) return at that step."""
   groups = sorted({(r["agent"], r["risk"]) for r in rows})
   table = []
   for task in sorted({r["task"] for r in rows}):
@@ -132,6 +166,8 @@ def budget_table(rows: list[dict], reference: dict, budgets: list[int]) -> list[
                                (f"{name}_auc", runs_auc(rows, task, agent, risk, budget))):
           row.update(_cell(column, values))
       row.update(_cell("published_d4pg", reference_at(reference.get(task, []), budget)))
+      if sac is not None:
+        row.update(_cell("published_sac", reference_at(sac.get(task, []), budget)))
       table.append(row)
   return table
 
@@ -156,9 +192,9 @@ def markdown(table: list[dict]) -> str:
                              "return over a run's evaluations from 10k steps up to the budget)\n")
 
 
-def plot(rows: list[dict], reference: dict, out_png: str) -> None:
-  """A panel per task: each agent's mean +- std over seeds, and the published D4PG curve (dashed) up to the runs'
-  furthest step."""
+def plot(rows: list[dict], reference: dict, out_png: str, sac: dict = None) -> None:
+  """A panel per task: each agent's mean +- std over seeds, and the published D4PG curve (dashed) and SAC curve
+  (dotted, where given) up to the runs' furthest step."""
   import matplotlib
   matplotlib.use("Agg")
   import matplotlib.pyplot as plt
@@ -178,26 +214,27 @@ def plot(rows: list[dict], reference: dict, out_png: str) -> None:
       label = agent if risk == "neutral" else f"{agent} {risk}"
       ax.plot(x, mean, color=f"C{k}", label=f"{label} ({n_max} seeds)")
       ax.fill_between(x, mean - std, mean + std, color=f"C{k}", alpha=0.2)
-    if reference.get(task):
+    for published, style, name in ((reference, "k--", "D4PG"), (sac or {}, "k:", "SAC")):
+      if not published.get(task):
+        continue
       grid = np.linspace(0, limit, 51)
-      ref = [(s, reference_at(reference[task], s)) for s in grid]
+      ref = [(s, reference_at(published[task], s)) for s in grid]
       ref = [(s, *mean_std(v)) for s, v in ref if len(v) > 1]
       if ref:
         x, mean, std = (np.array(c) for c in zip(*ref))
-        ax.plot(x, mean, "k--", label=f"published D4PG ({len(reference[task])} seeds)")
+        ax.plot(x, mean, style, label=f"published {name} ({len(published[task])} seeds)")
         ax.fill_between(x, mean - std, mean + std, color="k", alpha=0.08)
     ax.set_xlim(0, limit)
     sweep.label_return_panel(ax, task)
   sweep.save_figure(fig, out_png)
 
 
-def loop_timing(sweep_dir: str, rows: list[dict]) -> dict:
-  """Per agent, from the runs' train.csv: milliseconds per learner update and per env step of environment + acting
+def loop_timing(rows: list[dict]) -> dict:
+  """Per agent, from the runs' train.csv: milliseconds per learner update and per frame of environment + acting
   (as the runs measured them, inside the training loop)."""
-  from sdpg_control.experiments import sweep
   totals: dict = {}
-  for task, agent, risk_spec, seed in sorted({(r["task"], r["agent"], r["risk"], r["seed"]) for r in rows}):
-    path = os.path.join(sweep_dir, task, sweep.run_name(agent, risk_spec, seed), "train.csv")
+  for agent, run_dir in sorted({(r["agent"], r["run_dir"]) for r in rows}):
+    path = os.path.join(run_dir, "train.csv")
     if not os.path.exists(path):
       continue
     with open(path, newline="") as f:
@@ -219,7 +256,11 @@ def main(argv):
   from sdpg_control.experiments import sweep
   if not os.path.isdir(FLAGS.sweep_dir):
     raise app.UsageError(f"--sweep_dir={FLAGS.sweep_dir} is not a folder")
-  rows = read_runs(FLAGS.sweep_dir)
+  sweeps = parse_sweeps(FLAGS.sweep_dir, FLAGS.extra_sweeps)
+  for _, folder in sweeps[1:]:
+    if not os.path.isdir(folder):
+      raise app.UsageError(f"--extra_sweeps: {folder} is not a folder")
+  rows = [r for label, folder in sweeps for r in read_runs(folder, label)]
   if not rows:
     raise app.UsageError(f"no run with an eval.csv under --sweep_dir={FLAGS.sweep_dir}")
   try:
@@ -227,21 +268,27 @@ def main(argv):
   except ValueError:
     raise app.UsageError(f"--budgets must be integers, got {FLAGS.budgets}")
   reference = load_reference(FLAGS.reference)
+  sac = load_sac_reference(FLAGS.sac_reference) if FLAGS.sac_reference else None
   os.makedirs(FLAGS.out_dir, exist_ok=True)
-  sweep.write_csv(os.path.join(FLAGS.out_dir, "evaluations.csv"), rows)
-  table = budget_table(rows, reference, budgets)
+  sweep.write_csv(os.path.join(FLAGS.out_dir, "evaluations.csv"), [
+      {k: v for k, v in r.items() if k != "run_dir"} for r in rows])
+  table = budget_table(rows, reference, budgets, sac)
   sweep.write_csv(os.path.join(FLAGS.out_dir, "budgets.csv"), table)
   sweep.atomic_write(os.path.join(FLAGS.out_dir, "budgets.md"), markdown(table))
-  plot(rows, reference, os.path.join(FLAGS.out_dir, "learning_curves.png"))
-  for task, run in sorted({(r["task"], sweep.run_name(r["agent"], r["risk"], r["seed"])) for r in rows}):
-    os.makedirs(os.path.join(FLAGS.out_dir, "runs", task, run), exist_ok=True)
+  plot(rows, reference, os.path.join(FLAGS.out_dir, "learning_curves.png"), sac)
+  for task, agent, risk_spec, seed, run_dir in sorted({(r["task"], r["agent"], r["risk"], r["seed"], r["run_dir"])
+                                                       for r in rows}):
+    target = os.path.join(FLAGS.out_dir, "runs", task, sweep.run_name(agent, risk_spec, seed))
+    os.makedirs(target, exist_ok=True)
     for name, copy in RAW_FILES.items():
-      source = os.path.join(FLAGS.sweep_dir, task, run, name)
+      source = os.path.join(run_dir, name)
       if os.path.exists(source):
-        shutil.copyfile(source, os.path.join(FLAGS.out_dir, "runs", task, run, copy))
+        shutil.copyfile(source, os.path.join(target, copy))
   import jax
-  timing = loop_timing(FLAGS.sweep_dir, rows)
-  meta = {"command": "python benchmarks/learning.py --sweep_dir=" + FLAGS.sweep_dir, "date": time.strftime("%Y-%m-%d"),
+  timing = loop_timing(rows)
+  command = " ".join(["python benchmarks/learning.py", f"--sweep_dir={FLAGS.sweep_dir}"]
+                     + ([f"--extra_sweeps={','.join(FLAGS.extra_sweeps)}"] if FLAGS.extra_sweeps else []))
+  meta = {"command": command, "date": time.strftime("%Y-%m-%d"),
           "machine": f"{platform.machine()}, {os.cpu_count()} CPUs", "python": platform.python_version(),
           "jax": jax.__version__, "reference": os.path.basename(FLAGS.reference),
           "runs": len({(r["task"], r["agent"], r["risk"], r["seed"]) for r in rows}), "loop_timing": timing}

@@ -3,7 +3,8 @@ environment, acting, learner updates and everything else.
 
   python benchmarks/loop_speed.py --out=benchmarks/results/loop_speed.json
 
-Both agents at their defaults (400-300, batch 256, 51 samples / atoms), at 1 update per env step (the paper's
+Both agents at the paper preset (400-300, batch 256, 51 samples / atoms; no action repeat, so env steps are
+frames), at 1 update per env step (the paper's
 Algorithm 1, this toolkit's default) and at Acme's default replay ratio (samples_per_insert = 32, i.e. 32 / 256 =
 0.125 updates per env step). Each measurement warms up for ``--warmup`` env steps (learning starts at 1000, and the
 first update compiles), then times ``--steps`` more env steps of ``Experiment.run`` (no evaluation, no checkpoint in
@@ -33,10 +34,11 @@ def measure(agent: str, updates_per_step: float) -> dict:
   import agents
   from sdpg_control.experiments import Experiment, ExperimentConfig
   config = ExperimentConfig(task=FLAGS.task, agent=agent, seed=0, num_steps=FLAGS.warmup, eval_every=10 ** 9,
-                            eval_episodes=1, updates_per_step=updates_per_step, checkpoint_every=10 ** 9,
-                            learner_log_every=10 ** 9)
+                            eval_episodes=1, updates_per_frame=updates_per_step, action_repeat=1,
+                            checkpoint_every=10 ** 9, learner_log_every=10 ** 9)
   with tempfile.TemporaryDirectory() as workdir:
-    experiment = Experiment(config, agents.make_builder(agent), workdir, progress=False)
+    builder = agents.make_builder(agent, agents.PRESETS[agent]["paper"])
+    experiment = Experiment(config, builder, workdir, progress=False)
     experiment._evaluate = lambda scheduled: ({}, None)  # no evaluation episodes in a throughput run
     experiment._finish = lambda: {}                # nor the final evaluation and checkpoint
     experiment.run()

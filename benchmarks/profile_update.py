@@ -26,11 +26,11 @@ from absl import app, flags  # noqa: E402
 import jax  # noqa: E402
 
 import risk  # noqa: E402
-from agents.d4pg import D4PGBuilder, D4PGConfig  # noqa: E402
-from agents.sdpg import SDPGBuilder, SDPGConfig  # noqa: E402
+from agents.d4pg import D4PGBuilder  # noqa: E402
+from agents.sdpg import SDPGBuilder  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from learner_speed import random_batch, walker_spec  # noqa: E402
+from learner_speed import paper_config, random_batch, walker_spec  # noqa: E402
 
 FLAGS = flags.FLAGS
 flags.DEFINE_enum("agent", "sdpg", ["sdpg", "d4pg"], "Agent whose update is profiled.")
@@ -65,8 +65,8 @@ def op_times(trace_dir: str, num_updates: int) -> collections.Counter:
 def main(argv):
   del argv
   spec, batch_size = walker_spec(), FLAGS.batch_size
-  builder = (SDPGBuilder(SDPGConfig(batch_size=batch_size)) if FLAGS.agent == "sdpg"
-             else D4PGBuilder(D4PGConfig(batch_size=batch_size)))
+  builder = (SDPGBuilder(paper_config("sdpg", batch_size)) if FLAGS.agent == "sdpg"
+             else D4PGBuilder(paper_config("d4pg", batch_size)))
   batch = jax.device_put(random_batch(spec, batch_size))
   learner = builder.make_learner(spec, risk.parse("neutral"), seed=0, sample=lambda: batch)
   for _ in range(5):

@@ -18,11 +18,11 @@ import jax
 import numpy as np
 
 import risk
-from agents.d4pg import D4PGBuilder, D4PGConfig
-from agents.sdpg import SDPGBuilder, SDPGConfig
+from agents.d4pg import D4PGBuilder
+from agents.sdpg import SDPGBuilder
 from agents.sdpg import networks as sdpg_networks
 from sdpg_control.experiments import sweep
-from learner_speed import make_timer, walker_spec  # this folder is on sys.path when run as a script
+from learner_speed import make_timer, paper_config, walker_spec  # this folder is on sys.path when run as a script
 
 FLAGS = flags.FLAGS
 flags.DEFINE_list("chunks", ["2", "4", "8", "16", "32", "256"], "HEAD_CHUNK values to measure.")
@@ -34,11 +34,11 @@ def main(argv):
   del argv
   spec, measure, batch_size = walker_spec(), risk.parse("neutral"), FLAGS.batch_size
   default_chunk = sdpg_networks.HEAD_CHUNK
-  timers = {"d4pg": make_timer(D4PGBuilder(D4PGConfig(batch_size=batch_size)), spec, batch_size, measure)}
+  timers = {"d4pg": make_timer(D4PGBuilder(paper_config("d4pg", batch_size)), spec, batch_size, measure)}
   try:
     for chunk in [int(c) for c in FLAGS.chunks]:
       sdpg_networks.HEAD_CHUNK = chunk  # read when the update is traced, which make_timer's warm-up does
-      timers[f"sdpg_chunk{chunk}"] = make_timer(SDPGBuilder(SDPGConfig(batch_size=batch_size)), spec, batch_size,
+      timers[f"sdpg_chunk{chunk}"] = make_timer(SDPGBuilder(paper_config("sdpg", batch_size)), spec, batch_size,
                                                 measure)
   finally:
     sdpg_networks.HEAD_CHUNK = default_chunk

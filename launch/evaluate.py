@@ -20,7 +20,8 @@ flags.DEFINE_integer("seed", 12345, "Seed of the evaluation environment.")
 flags.DEFINE_integer("critic_samples", 200, "SDPG: return samples drawn from the critic per initial state.")
 flags.DEFINE_string("risk", None, "Also report the critic's view under this risk measure (e.g. cvar0.25).")
 flags.DEFINE_string("task", None, "Evaluate on this task instead (same observation and action spec).")
-flags.DEFINE_bool("video", False, "Render the first episode to video.gif (needs MUJOCO_GL=egl or osmesa).")
+flags.DEFINE_bool("video", False, "Render the first episode to video.gif. The offscreen renderer is chosen "
+                  "automatically (EGL, then OSMesa; MUJOCO_GL overrides); without one the rest still runs.")
 flags.DEFINE_string("out", None, "Output folder (default: <workdir>/evaluation[_<task>]).")
 
 
@@ -30,23 +31,35 @@ def fail(message: str):
 
 
 def main(argv):
+  user_gl = os.environ.get("MUJOCO_GL")  # read before sdpg_control sets its headless default
   if len(argv) > 1:
     fail(f"unexpected arguments {argv[1:]}")
   if not FLAGS.workdir:
     fail("--workdir is required")
   if FLAGS.episodes < 1:
     fail(f"--episodes must be >= 1, got {FLAGS.episodes}")
+  renderer = None
+  if FLAGS.video:  # before MuJoCo is imported: it reads MUJOCO_GL once
+    from sdpg_control import rendering
+    renderer = rendering.select_backend(user_gl)
   import numpy as np
   import risk
   import agents
   from sdpg_control import checkpointing, envs, evaluation, specs
+  from sdpg_control.experiments import config as experiment_config
   from sdpg_control.experiments.run_experiment import _write_json, restore_learner
 
   config_path = os.path.join(FLAGS.workdir, "config.json")
   if not os.path.exists(config_path):
     fail(f"{FLAGS.workdir!r} holds no run (no config.json)")
-  with open(config_path) as f:
-    saved = json.load(f)
+  try:
+    with open(config_path) as f:
+      saved = experiment_config.upgrade_run_description(json.load(f), config_path)
+  except (ValueError, KeyError) as e:
+    fail(f"{config_path}: {e}")
+  for name in ("episodes", "critic_samples"):
+    if FLAGS[name].value < 1:
+      fail(f"--{name} must be >= 1, got {FLAGS[name].value}")
   exp = saved["experiment"]
   try:
     extra = risk.parse(FLAGS.risk) if FLAGS.risk else None
@@ -59,7 +72,10 @@ def main(argv):
   except envs.UnknownTaskError as e:
     fail(str(e))
   _, config_cls = agents.AGENTS[saved["agent"]]
-  agent_config = config_cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in saved["agent_config"].items()})
+  try:
+    agent_config = config_cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in saved["agent_config"].items()})
+  except (TypeError, ValueError) as e:
+    fail(f"{config_path}: agent config: {e}")
   builder = agents.make_builder(saved["agent"], agent_config)
   spec = specs.make_environment_spec(env)
   train_env = envs.make_environment(exp["task"], 0, exp["action_repeat"], exp["time_limit"])
@@ -116,7 +132,7 @@ def main(argv):
   print(f"policy: {100 * policy['saturated_action_fraction']:.1f}% of action components saturated "
         f"(|a| > {evaluation.SATURATION_LEVEL}, where tanh' < 0.01)")
   if FLAGS.video:
-    _video(task, exp, builder, spec, policy_params, out)
+    _video(task, exp, builder, spec, policy_params, out, renderer)
   print(f"written to {out}")
 
 
@@ -145,11 +161,15 @@ def _plots(out, episodes, values, weights, dist):
   plt.close(fig)
 
 
-def _video(task, exp, builder, spec, policy_params, out):
-  """Renders one episode; when no OpenGL backend is available, says how to get one (the rest has been written)."""
+def _video(task, exp, builder, spec, policy_params, out, renderer):
+  """Renders one episode; when no OpenGL backend works, says how to get one (the rest has been written)."""
   import jax
   import numpy as np
-  from sdpg_control import envs
+  from sdpg_control import envs, rendering
+  if renderer is None:
+    print(f"video skipped: no offscreen renderer works on this machine. Install one with: {rendering.INSTALL_HINT}",
+          file=sys.stderr)
+    return
   try:
     env = envs.make_environment(task, FLAGS.seed, exp["action_repeat"], exp["time_limit"])
     policy = jax.jit(builder.make_policy(spec, evaluation=True))
@@ -157,14 +177,12 @@ def _video(task, exp, builder, spec, policy_params, out):
     while not timestep.last():
       frames.append(env.physics.render(height=240, width=320, camera_id=0))
       timestep = env.step(np.asarray(policy(policy_params, jax.random.PRNGKey(0), timestep.observation)))
-  except Exception as e:  # dm_control raises several types when no renderer exists
-    print(f"video skipped: no offscreen renderer ({type(e).__name__}: {e}). Install one and select it, e.g. "
-          "`apt-get install libosmesa6` and MUJOCO_GL=osmesa, or MUJOCO_GL=egl on a machine with a GPU driver.",
-          file=sys.stderr)
+  except Exception as e:  # dm_control raises several types when the renderer fails
+    print(f"video skipped: MUJOCO_GL={renderer} failed ({type(e).__name__}: {e}). Install a renderer with: "
+          f"{rendering.INSTALL_HINT}", file=sys.stderr)
     return
-  from PIL import Image
-  images = [Image.fromarray(f) for f in frames[::2]]
-  images[0].save(os.path.join(out, "video.gif"), save_all=True, append_images=images[1:], duration=40, loop=0)
+  rendering.write_gif(frames[::2], os.path.join(out, "video.gif"))
+  print(f"video: {os.path.join(out, 'video.gif')} ({len(frames)} frames, MUJOCO_GL={renderer})", file=sys.stderr)
 
 
 if __name__ == "__main__":

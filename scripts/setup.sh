@@ -1,5 +1,7 @@
 #!/usr/bin/env bash
 # Creates .venv (if missing) and installs the toolkit with its test and distributed (Ray) extras into it. Needs Python >= 3.11 and pip.
+# As root on a Debian/Ubuntu machine without an offscreen OpenGL library, it also installs Mesa's OSMesa
+# (libosmesa6), so that `launch/evaluate.py --video` renders headless; elsewhere it prints the one command instead.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PYTHON="${PYTHON:-python3}"
@@ -7,3 +9,11 @@ if [ ! -x .venv/bin/python ]; then
   "$PYTHON" -m venv .venv
 fi
 .venv/bin/python -m pip install --quiet --disable-pip-version-check -e '.[test,distributed]'
+if ! ldconfig -p 2>/dev/null | grep -qE 'libEGL_mesa\.so|libOSMesa\.so'; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends libosmesa6) \
+      >/dev/null 2>&1 || echo "setup: could not install libosmesa6; videos need: apt-get install -y libosmesa6" >&2
+  else
+    echo "setup: no offscreen OpenGL library; for evaluate.py --video run: sudo apt-get install -y libosmesa6" >&2
+  fi
+fi

@@ -4,16 +4,21 @@ import numpy as np
 import pytest
 
 from sdpg_control import envs, specs
-from sdpg_control.envs import registry, wrappers
+from sdpg_control.envs import wrappers
 from sdpg_control.testing import fakes
+
+
+def test_every_control_suite_task_is_registered():
+  # dm_control 1.0.52: 51 Control Suite tasks; with this toolkit's 3 risky variants, the 54 task names.
+  from dm_control import suite
+  assert len(suite.ALL_TASKS) == 51
+  assert {f"{d}_{t}" for d, t in suite.ALL_TASKS} <= set(envs.all_tasks()) and len(envs.all_tasks()) == 54
 
 
 @pytest.mark.parametrize("task", envs.all_tasks())
 def test_every_task_steps_with_flat_float32_observations(task):
-  if task in registry.NEEDS_RENDERER and os.environ.get("MUJOCO_GL") == "disable":
-    with pytest.raises(RuntimeError, match="MUJOCO_GL=egl"):
-      envs.make_environment(task, seed=0)
-    return
+  # The suite runs headless (MUJOCO_GL=disable, scripts/test.sh): every task, quadruped_escape included, resets and
+  # steps without a renderer.
   env = envs.make_environment(task, seed=0)
   spec = specs.make_environment_spec(env)
   assert spec.observations.dtype == np.float32 and len(spec.observations.shape) == 1
@@ -95,3 +100,44 @@ def test_action_repeat_of_walker_halves_episode_length():
     timestep = env.step(np.zeros(6, np.float32))
     steps += 1
   assert steps == 10
+
+
+_ESCAPE_ROLLOUT = """
+import sys
+import numpy as np
+if sys.argv[1] == "ours":
+    from sdpg_control import envs
+    env = envs.make_environment("quadruped_escape", seed=3)
+    step = lambda a: env.step(a)
+else:  # dm_control's own task, which needs a rendering context at reset
+    from dm_control import suite
+    from sdpg_control.envs import wrappers
+    env = wrappers.CanonicalAction(wrappers.FlattenObservation(suite.load("quadruped", "escape", task_kwargs={"random": 3})))
+    step = lambda a: env.step(a)
+rng = np.random.default_rng(0)
+t = env.reset()
+values = [t.observation]
+for _ in range(20):
+    t = step(rng.uniform(-1, 1, 12))
+    values.append(np.append(np.asarray(t.observation, np.float64), t.reward))
+print(repr(np.concatenate(values).tolist()))
+"""
+
+
+def _escape_rollout(which, gl):
+  import subprocess
+  import sys
+  env = {**os.environ, "MUJOCO_GL": gl}
+  env.pop("PYOPENGL_PLATFORM", None)
+  result = subprocess.run([sys.executable, "-c", _ESCAPE_ROLLOUT, which], env=env, capture_output=True, text=True,
+                          timeout=300, cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+  return result
+
+
+def test_headless_quadruped_escape_has_dm_controls_physics():
+  theirs = _escape_rollout("dm_control", "egl")
+  if theirs.returncode != 0:
+    pytest.skip(f"no EGL renderer to run dm_control's own quadruped_escape: {theirs.stderr.strip()[-300:]}")
+  ours = _escape_rollout("ours", "disable")
+  assert ours.returncode == 0, ours.stderr[-2000:]
+  np.testing.assert_allclose(eval(ours.stdout), eval(theirs.stdout), rtol=1e-6, atol=1e-6)

@@ -13,7 +13,7 @@ import pytest
 import agents
 from agents.d4pg import D4PGConfig
 from agents.sdpg import SDPGConfig
-from sdpg_control import checkpointing
+from sdpg_control import checkpointing, rendering
 from sdpg_control.experiments import Experiment, ExperimentConfig
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -24,8 +24,11 @@ SMALL_RUN = ["--task=cartpole_balance", "--time_limit=1", "--num_steps=300", "--
              "--min_replay_size=50", "--checkpoint_every=100", "--learner_log_every=50"]
 
 
-def run(script, *args, cwd):
-  env = {**os.environ, "MUJOCO_GL": "disable", "JAX_PLATFORMS": "cpu"}
+def run(script, *args, cwd, gl="disable"):
+  """Runs a launch script; ``gl=None`` leaves MUJOCO_GL unset (evaluate.py --video then picks a renderer)."""
+  env = {**os.environ, "MUJOCO_GL": gl, "JAX_PLATFORMS": "cpu"}
+  if gl is None:
+    env.pop("MUJOCO_GL")
   return subprocess.run([PY, os.path.join(ROOT, "launch", script), *args], cwd=cwd, env=env, capture_output=True,
                         text=True, timeout=300)
 
@@ -54,6 +57,15 @@ def test_run_smoke_and_evaluate(agent, tmp_path):
   assert "predicted_wang-0.5" in report["critic"] and report["num_episodes"] == 3
   assert 0.0 <= report["policy"]["saturated_action_fraction"] <= 1.0
   assert (out / "returns_histogram.png").exists() and (out / "critic_vs_monte_carlo.png").exists()
+  if agent == "d4pg":  # --video on this headless machine: a renderer chosen automatically, or the fixing command
+    result = run("evaluate.py", f"--workdir={workdir}", "--episodes=1", "--video", f"--out={tmp_path / 'video'}",
+                 cwd=tmp_path, gl=None)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert (tmp_path / "video" / "report.json").exists()
+    if rendering.choose_backend() is not None:
+      assert (tmp_path / "video" / "video.gif").exists(), result.stderr[-2000:]
+    else:
+      assert "video skipped" in result.stderr and "apt-get install" in result.stderr
   if agent == "d4pg":  # --resume alone keeps the run's saved settings (num_steps 300): nothing left to train
     result = run("run.py", "--resume", f"--workdir={workdir}", cwd=tmp_path)
     assert result.returncode == 0, result.stderr[-3000:]
@@ -66,7 +78,16 @@ def test_run_smoke_and_evaluate(agent, tmp_path):
     (["--task=walker_walk", "--risk=cvarx"], "malformed number"),
     (["--task=walker_walk", "--config=batch_sise=3"], "unknown config field 'batch_sise'"),
     (["--task=walker_walk", "--config=num_samples=1.5"], "takes an int"),
-    (["--task=walker_walk", "--updates_per_step=1", "--samples_per_insert=32"], "not both"),
+    (["--task=walker_walk", "--updates_per_frame=1", "--samples_per_insert=32"], "not both"),
+    # Every setting is checked before anything is written (the declared rules of sdpg_control.validation):
+    (["--task=cartpole_balance", "--config=batch_size=-5,min_replay_size=100"],
+     "SDPGConfig.batch_size = -5 is not allowed; allowed: an int >= 1"),
+    (["--task=cartpole_balance", "--agent=d4pg", "--config=sigma=-1"],
+     "D4PGConfig.sigma = -1.0 is not allowed; allowed: a finite number >= 0"),
+    (["--task=cartpole_balance", "--config=batch_size=512,min_replay_size=100"], "min_replay_size >= batch_size"),
+    (["--task=cartpole_balance", "--eval_every=0"], "ExperimentConfig.eval_every = 0 is not allowed"),
+    (["--task=cartpole_balance", "--updates_per_frame=-1"], "ExperimentConfig.updates_per_frame = -1.0"),
+    (["--task=cartpole_balance", "--action_repeat=0"], "ExperimentConfig.action_repeat = 0 is not allowed"),
     (["--resume", "--workdir=nowhere"], "holds no run"),
     (["--task=walker_walk+psh"], "unknown modifier '+psh'"),
     (["--task=walker_walk+push:rate=1000"], "must lie in [0, 1]"),
@@ -81,6 +102,19 @@ def test_bad_flags_fail_before_creating_anything(args, message, tmp_path):
 def test_unknown_agent_is_a_usage_error(tmp_path):
   result = run("run.py", "--task=walker_walk", "--agent=ppo", cwd=tmp_path)
   assert result.returncode != 0 and "sdpg|d4pg" in result.stderr and os.listdir(tmp_path) == []
+
+
+def test_resuming_a_run_folder_from_before_frames_is_refused_or_read(tmp_path):
+  # A format-1 folder (no "format"; steps were agent steps) with action repeat 2 cannot be read as frames.
+  old = {"experiment": {"task": "cartpole_balance", "num_steps": 300, "updates_per_step": 1.0, "action_repeat": 2},
+         "agent": "sdpg", "agent_config": {}, "risk": "neutral"}
+  (tmp_path / "old").mkdir()
+  (tmp_path / "old" / "config.json").write_text(json.dumps(old))
+  result = run("run.py", "--resume", f"--workdir={tmp_path / 'old'}", cwd=tmp_path)
+  assert result.returncode == 2 and "before steps counted frames" in result.stderr
+  assert os.listdir(tmp_path / "old") == ["config.json"]
+  result = run("evaluate.py", f"--workdir={tmp_path / 'old'}", cwd=tmp_path)
+  assert result.returncode == 2 and "before steps counted frames" in result.stderr
 
 
 def test_workdir_with_another_run_needs_resume(tmp_path):

@@ -101,7 +101,8 @@ def test_cli_writes_every_result(sweep, tmp_path):
   with open(os.path.join(sweep[0], "walker_walk", "sdpg_neutral_seed0", "evaluation", "report.json"), "w") as f:
     json.dump({"policy": {"saturated_action_fraction": 0.5}}, f)
   result = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks", "learning.py"), f"--sweep_dir={sweep[0]}",
-                           f"--out_dir={out}", f"--reference={sweep[1]}", "--budgets=10000,30000"],
+                           f"--out_dir={out}", f"--reference={sweep[1]}", "--budgets=10000,30000",
+                           "--sac_reference="],
                           capture_output=True, text=True, cwd=ROOT)
   assert result.returncode == 0, result.stderr
   for name in ("evaluations.csv", "budgets.csv", "budgets.md", "learning_curves.png", "meta.json",
@@ -130,9 +131,26 @@ def test_loop_timing_from_train_csv(sweep):
     w.writerow(["env_steps", "learner_steps", "update_seconds", "env_seconds", "actor_seconds"])
     w.writerow([1000, 40, 1.0, 0.5, 0.25])
     w.writerow([2000, 100, 2.0, 0.5, 0.25])
-  timing = learning.loop_timing(sweep[0], learning.read_runs(sweep[0]))
+  timing = learning.loop_timing(learning.read_runs(sweep[0]))
   # (1.0 + 2.0) s / 100 updates = 30 ms; (0.5 + 0.25) * 2 s / 2000 steps = 0.75 ms. Runs without train.csv are skipped.
   assert list(timing) == ["sdpg"]
   assert timing["sdpg"]["ms_per_update"] == pytest.approx(30.0)
   assert timing["sdpg"]["ms_per_env_step_env_and_acting"] == pytest.approx(0.75)
 
+
+
+def test_extra_sweeps_are_labelled_and_the_sac_reference_is_a_column(sweep, tmp_path):
+  learning = load_module()
+  paper_dir = str(tmp_path / "paper")
+  write_run(paper_dir, "walker_walk", "sdpg_neutral_seed0", [5.0, 15.0, 25.0])
+  assert learning.parse_sweeps("a", ["paper:b", "c"]) == [("", "a"), ("paper", "b"), ("", "c")]
+  rows = learning.read_runs(sweep[0]) + learning.read_runs(paper_dir, "paper")
+  sac_csv = tmp_path / "sac.csv"
+  # two seeds at 10k frames: 100 and 300 -> 200 +- 141.42
+  sac_csv.write_text("task,seed,frames,return\nwalker_walk,0,0,0\nwalker_walk,0,10000,100\n"
+                     "walker_walk,1,0,0\nwalker_walk,1,10000,300\n")
+  sac = learning.load_sac_reference(str(sac_csv))
+  table = learning.budget_table(rows, learning.load_reference(sweep[1]), [10_000], sac)
+  assert (table[0]["paper_sdpg_mean"], table[0]["paper_sdpg_seeds"]) == (15.0, 1)
+  assert table[0]["published_sac_mean"] == 200.0 and table[0]["published_sac_std"] == pytest.approx(141.4213562)
+  assert learning.load_sac_reference(str(tmp_path / "missing.csv")) == {}

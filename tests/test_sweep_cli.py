@@ -45,6 +45,9 @@ def test_tiny_sweep_completes_summarises_and_skips_on_rerun(tmp_path):
     (["--tasks=walker_walk", "--agents=ppo"], "unknown agent 'ppo'"),
     (["--tasks=walker_walk", "--config=batch_sise=3"], "unknown config field 'batch_sise'"),
     (["--grid=missing.json"], "no file"),
+    (["--tasks=walker_walk", "--config=batch_size=-5"], "SDPGConfig.batch_size = -5 is not allowed"),
+    (["--tasks=walker_walk", "--eval_every=0"], "ExperimentConfig.eval_every = 0 is not allowed"),
+    (["--tasks=walker_walk", "--preset=fast"], "preset 'fast' is not one of control, paper"),
 ])
 def test_bad_sweeps_fail_before_creating_anything(args, message, tmp_path):
   result = sweep(f"--sweep_dir={tmp_path / 'sweep'}", *args, cwd=tmp_path)

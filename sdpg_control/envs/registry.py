@@ -26,8 +26,13 @@ class UnknownTaskError(ValueError):
 
 _REGISTRY: Dict[str, TaskInfo] = {}
 
-# Control Suite tasks whose reset needs a rendering context (headless runs use MUJOCO_GL=disable by default).
-NEEDS_RENDERER = frozenset({"quadruped_escape"})
+RENDERING_OFF = ("", "disable", "off")
+"""MUJOCO_GL values under which no rendering context exists (this toolkit sets "disable" unless told otherwise)."""
+
+
+def rendering_enabled() -> bool:
+  """Whether MUJOCO_GL names a rendering backend (egl, osmesa, glfw)."""
+  return os.environ.get("MUJOCO_GL", "").lower() not in RENDERING_OFF
 
 
 def register(name: str, factory: TaskFactory, description: str = "") -> None:
@@ -40,13 +45,35 @@ def register(name: str, factory: TaskFactory, description: str = "") -> None:
 def _control_suite_factory(domain: str, task: str) -> TaskFactory:
   def factory(seed: int, task_kwargs: dict) -> dm_env.Environment:
     from dm_control import suite  # imported lazily: mujoco start-up is not free
-    name = f"{domain}_{task}"
-    if name in NEEDS_RENDERER and os.environ.get("MUJOCO_GL", "") in ("", "disable"):
-      raise RuntimeError(
-          f"task {name!r} needs an OpenGL backend even without rendering (dm_control uploads its terrain to the "
-          "renderer at every reset); set MUJOCO_GL=egl or MUJOCO_GL=osmesa (apt-get install libosmesa6) and retry")
+    if (domain, task) == ("quadruped", "escape"):
+      return _quadruped_escape(seed, task_kwargs)
     return suite.load(domain, task, task_kwargs={"random": seed, **task_kwargs})
   return factory
+
+
+def _quadruped_escape(seed: int, task_kwargs: dict) -> dm_env.Environment:
+  """dm_control's quadruped_escape, built as ``suite.quadruped.escape`` does, with a Physics that reports no
+  rendering context when none is configured.
+
+  Escape's ``initialize_episode`` writes a new random terrain into ``model.hfield_data`` (physics) and then, if
+  ``physics.contexts`` is truthy, uploads it to the renderer (rendering only). dm_control's ``contexts`` property
+  creates a context on first use, which fails without an OpenGL backend; here it is None headless, so only the
+  upload is skipped and the physics is unchanged. With a backend (MUJOCO_GL=egl/osmesa) it is dm_control's own.
+  """
+  from dm_control.rl import control
+  from dm_control.suite import common, quadruped
+
+  class Physics(quadruped.Physics):
+    @property
+    def contexts(self):
+      return super().contexts if rendering_enabled() else None
+
+  physics = Physics.from_xml_string(quadruped.make_model(floor_size=40, terrain=True, rangefinders=True),
+                                    common.ASSETS)
+  kwargs = dict(task_kwargs)
+  time_limit = kwargs.pop("time_limit", quadruped._DEFAULT_TIME_LIMIT)
+  return control.Environment(physics, quadruped.Escape(random=seed, **kwargs), time_limit=time_limit,
+                             control_timestep=quadruped._CONTROL_TIMESTEP)
 
 
 def _register_control_suite() -> None:
