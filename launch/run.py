@@ -182,6 +182,13 @@ def main(argv):
     print(f"resumed from {path} at {experiment.counter.get('train_steps')} env steps", file=sys.stderr)
   experiment.write_config()
   print(f"run folder: {workdir}", file=sys.stderr)
+  lag = experiment.describe()["target_lag_frames"]
+  if lag is not None:
+    print(f"target networks lag the online ones by about {lag:.0f} frames at {experiment_config.updates_per_frame:g} "
+          "updates per frame", file=sys.stderr)
+    if lag > 0.1 * experiment_config.num_steps:
+      print(f"warning: that lag is over a tenth of the run ({experiment_config.num_steps} frames): raise "
+            "target_update_tau or --updates_per_frame", file=sys.stderr)
   report = experiment.run()
   print(risk.format_report(report))
   print(f"report: {os.path.join(workdir, 'eval_report.json')}; curve: {os.path.join(workdir, 'learning_curve.png')}")

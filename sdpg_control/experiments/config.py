@@ -184,3 +184,14 @@ def upgrade_run_description(description: dict, where: str = "run") -> dict:
   experiment["updates_per_frame"] = experiment.pop("updates_per_step", 1.0)
   agent_config = {**_FORMAT_1_AGENT_DEFAULTS, **description["agent_config"]}
   return {**description, "format": RUN_FORMAT, "experiment": experiment, "agent_config": agent_config}
+
+
+def target_lag_frames(agent_config, experiment: ExperimentConfig) -> Optional[float]:
+  """How many frames the target networks lag the online ones: 1 / (tau * updates per frame) for Polyak updates,
+  period / updates per frame for periodic copies; None when the agent has neither. The target's speed per frame
+  depends on the replay ratio, so a run states it (config.json, the first progress line)."""
+  tau = getattr(agent_config, "target_update_tau", None)
+  if tau:
+    return 1.0 / (tau * experiment.updates_per_frame)
+  period = getattr(agent_config, "target_update_period", None)
+  return None if period is None else period / experiment.updates_per_frame

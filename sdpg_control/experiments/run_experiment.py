@@ -14,7 +14,8 @@ import risk
 from sdpg_control import actors, checkpointing, core, counting, environment_loop, envs, loggers, specs
 from sdpg_control.envs import state as env_state
 from sdpg_control.experiments.builder import AgentBuilder
-from sdpg_control.experiments.config import RUN_FORMAT, ExperimentConfig, RunFormatError, upgrade_run_description
+from sdpg_control.experiments.config import (RUN_FORMAT, ExperimentConfig, RunFormatError, target_lag_frames,
+                                             upgrade_run_description)
 from sdpg_control.replay import NStepAdder, RateLimiter, ReplayBuffer
 
 CSV_LABELS = ("train", "eval", "learner")
@@ -154,6 +155,7 @@ class Experiment:
   # --- the resolved config --------------------------------------------------------------------------------------
   def describe(self) -> dict:
     return {"format": RUN_FORMAT, "experiment": dataclasses.asdict(self.config), "agent": self.builder.name,
+            "target_lag_frames": target_lag_frames(self.builder.config, self.config),
             "agent_config": dataclasses.asdict(self.builder.config), "risk": str(self.measure),
             "jax": jax.__version__}
 
