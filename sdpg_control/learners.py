@@ -1,5 +1,5 @@
 """The thin Learner shell that every agent of this toolkit shares around its pure, jitted ``update``."""
-from typing import Any, Callable, Mapping, NamedTuple, Sequence
+from typing import Any, Callable, Mapping, NamedTuple, Optional, Sequence
 
 import jax
 import numpy as np
@@ -17,8 +17,10 @@ class JaxLearner(core.Learner):
   """
 
   def __init__(self, update: UpdateFn, initial_state: NamedTuple, sample: Callable[[], types.Transition],
-               variables: Mapping[str, Callable[[Any], Any]]):
+               variables: Mapping[str, Callable[[Any], Any]], diagnostics: Optional[Callable] = None):
     self._update = jax.jit(update)
+    self._diagnostics = None if diagnostics is None else jax.jit(diagnostics)
+    self._last_batch = None
     self._state = initial_state
     self._sample = sample
     self._variables = dict(variables)
@@ -28,8 +30,18 @@ class JaxLearner(core.Learner):
     return self._state
 
   def step(self) -> Mapping[str, float]:
-    self._state, metrics = self._update(self._state, self._sample())
+    self._last_batch = self._sample()
+    self._state, metrics = self._update(self._state, self._last_batch)
     return metrics
+
+  def diagnose(self) -> Mapping[str, Any]:
+    """Metrics too costly for every update (``diagnostics(state, batch)``, jitted) on the last update's batch, so
+    that they draw no random numbers; {} if the agent has none or no update ran yet.
+
+    The driver calls this only when it logs a learner.csv row, so the hot path pays nothing for them."""
+    if self._diagnostics is None or self._last_batch is None:
+      return {}
+    return self._diagnostics(self._state, self._last_batch)
 
   def get_variables(self, names: Sequence[str]) -> list[Any]:
     return [self._variables[name](self._state) for name in names]

@@ -193,3 +193,32 @@ def test_a_diverging_run_stops_with_the_update_and_keeps_the_last_good_checkpoin
   assert latest.endswith("ckpt_0000000200.npz") and latest in message
   checkpointing.load(latest)  # intact
   assert not os.path.exists(tmp_path / "eval_report.json")  # no final report from a diverged run
+
+
+def test_gradient_cosine_by_hand():
+  from sdpg_control import diagnostics
+  # rows: (1, 0) vs (1, 0): 1; (1, 0) vs (0, 2): 0; (1, 1) vs (-1, -1): -1 -> mean 0
+  g_risk = jnp.array([[1.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
+  g_mean = jnp.array([[1.0, 0.0], [0.0, 2.0], [-1.0, -1.0]])
+  assert float(diagnostics.gradient_cosine(g_risk, g_mean)) == pytest.approx(0.0, abs=1e-6)
+  assert float(diagnostics.gradient_cosine(g_risk[:1], g_mean[:1])) == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("agent", ["sdpg", "d4pg"])
+def test_learner_diagnostics_cosine_is_one_for_neutral_and_logged(agent, tmp_path):
+  spec = agent_testing.fake_spec()
+  config = SDPG_TINY if agent == "sdpg" else D4PG_TINY
+  builder = agents.make_builder(agent, config)
+  cosines = {}
+  for spec_text in ("neutral", "cvar0.1"):
+    learner = builder.make_learner(spec, risk.parse(spec_text), 0, agent_testing.batch_sampler(spec, 8))
+    assert learner.diagnose() == {}  # no update yet
+    for _ in range(3):
+      learner.step()
+    cosines[spec_text] = float(learner.diagnose()["risk_mean_grad_cosine"])
+  assert cosines["neutral"] == pytest.approx(1.0, abs=1e-4)  # the mean's gradient against itself
+  assert -1.0 <= cosines["cvar0.1"] <= 1.0
+  exp = _tiny_experiment(tmp_path, action_repeat=1, updates_per_frame=1.0, num_steps=200)
+  exp.run()
+  header = (tmp_path / "learner.csv").read_text().splitlines()[0].split(",")
+  assert {"risk_mean_grad_cosine", "actions_at_bound", "pre_tanh_p50", "pre_tanh_p99"} <= set(header)

@@ -10,6 +10,7 @@ from agents.d4pg.config import D4PGConfig
 from agents.d4pg.losses import make_losses
 from agents.d4pg.networks import D4PGNetworks
 from risk import RiskMeasure
+from sdpg_control import diagnostics as diagnostics_lib
 from sdpg_control import learners, types
 
 
@@ -69,12 +70,24 @@ def make_update(networks: D4PGNetworks, config: D4PGConfig, risk_measure: RiskMe
   return update
 
 
+def make_diagnostics(networks: D4PGNetworks, config: D4PGConfig, risk_measure: RiskMeasure) -> Callable:
+  """``diagnostics(state, batch)``: the cosine between the risk measure's and the mean's action gradients."""
+  losses = make_losses(networks, config, risk_measure)
+
+  def diagnostics(state: TrainingState, batch: types.Transition):
+    g_risk, g_mean = losses.action_gradients(state.policy_params, state.critic_params, batch.observation)
+    return {"risk_mean_grad_cosine": diagnostics_lib.gradient_cosine(g_risk, g_mean)}
+
+  return diagnostics
+
+
 class D4PGLearner(learners.JaxLearner):
   """The shared learner shell, plus a warning when the target keeps falling off the support."""
 
   def __init__(self, networks: D4PGNetworks, config: D4PGConfig, risk_measure: RiskMeasure, key, sample):
     super().__init__(make_update(networks, config, risk_measure), make_initial_state(networks, config, key), sample,
-                     {"policy": lambda s: s.policy_params, "critic": lambda s: s.critic_params})
+                     {"policy": lambda s: s.policy_params, "critic": lambda s: s.critic_params},
+                     make_diagnostics(networks, config, risk_measure))
     self._threshold = config.clipped_support_warning
     self._support = (config.vmin, config.vmax)
     self._clipped_ema = None

@@ -38,6 +38,7 @@ def dpg_loss(a_t, dqda_t, dqda_clipping):
 class D4PGLosses(NamedTuple):
   critic: Callable   # (critic_params, target_critic_params, target_policy_params, batch) -> (loss, aux)
   actor: Callable    # (policy_params, critic_params, o_tm1 [B, O]) -> (loss, aux)
+  action_gradients: Callable  # (policy_params, critic_params, o_tm1 [B, O]) -> (d rho / da, d E[Z] / da), [B, A] each
 
 
 def make_losses(networks: D4PGNetworks, config: D4PGConfig, risk_measure: RiskMeasure) -> D4PGLosses:
@@ -69,4 +70,10 @@ def make_losses(networks: D4PGNetworks, config: D4PGConfig, risk_measure: RiskMe
     return jnp.mean(losses), {"q_risk": jnp.mean(q), "q_mean": jnp.mean(q_mean),
                               **saturation.pre_tanh_metrics(jax.lax.stop_gradient(u))}
 
-  return D4PGLosses(critic=critic, actor=actor)
+  def action_gradients(policy_params, critic_params, o_tm1):
+    a = networks.policy_apply(policy_params, o_tm1)
+    risk_grad = jax.vmap(jax.grad(lambda o, a: q_risk(critic_params, o, a)[0], argnums=1))(o_tm1, a)
+    mean_grad = jax.vmap(jax.grad(lambda o, a: q_risk(critic_params, o, a)[1], argnums=1))(o_tm1, a)
+    return risk_grad, mean_grad
+
+  return D4PGLosses(critic=critic, actor=actor, action_gradients=action_gradients)

@@ -10,6 +10,7 @@ from agents.sdpg.config import SDPGConfig
 from agents.sdpg.losses import make_losses
 from agents.sdpg.networks import SDPGNetworks
 from risk import RiskMeasure
+from sdpg_control import diagnostics as diagnostics_lib
 from sdpg_control import learners, types
 
 
@@ -94,6 +95,18 @@ def make_update(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMe
   return update
 
 
+def make_diagnostics(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMeasure) -> Callable:
+  """``diagnostics(state, batch)``: the cosine between the risk measure's and the mean's action gradients."""
+  losses = make_losses(networks, config, risk_measure)
+
+  def diagnostics(state: TrainingState, batch: SDPGBatch):
+    g_risk, g_mean = losses.action_gradients(state.policy_params, state.critic_params,
+                                             batch.transitions.observation, batch.noise[2])
+    return {"risk_mean_grad_cosine": diagnostics_lib.gradient_cosine(g_risk, g_mean)}
+
+  return diagnostics
+
+
 class SDPGLearner(learners.JaxLearner):
   """The shared learner shell; each step draws a replay batch and its generator noise."""
 
@@ -102,7 +115,8 @@ class SDPGLearner(learners.JaxLearner):
     super().__init__(make_update(networks, config, risk_measure),
                      make_initial_state(networks, config, jax.random.PRNGKey(seed)),
                      lambda: SDPGBatch(sample(), self._noise()),
-                     {"policy": lambda s: s.policy_params, "critic": lambda s: s.critic_params})
+                     {"policy": lambda s: s.policy_params, "critic": lambda s: s.critic_params},
+                     make_diagnostics(networks, config, risk_measure))
 
   def save(self):
     return {"training_state": super().save(), "noise_rng": self._noise.save()}

@@ -67,6 +67,7 @@ quantile_huber_loss.defvjp(_quantile_huber_value_and_grad, _qh_bwd)  # forward: 
 class SDPGLosses(NamedTuple):
   critic: Callable   # (critic_params, target_critic_params, target_policy_params, batch, q_tm1, q_t) -> (loss, aux)
   actor: Callable    # (policy_params, critic_params, o_tm1 [B, O], q [B, n, d]) -> (loss, aux)
+  action_gradients: Callable  # (policy_params, critic_params, o_tm1, q) -> (d rho / da, d mean / da), [B, A] each
 
 
 def _risk_and_mean(networks, risk_measure, critic_params, o, a, q):
@@ -107,4 +108,11 @@ def make_losses(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMe
     return jnp.mean(losses), {"q_risk": jnp.mean(q_risk), "q_mean": q_mean,
                               **saturation.pre_tanh_metrics(jax.lax.stop_gradient(u))}
 
-  return SDPGLosses(critic=critic, actor=actor)
+  def action_gradients(policy_params, critic_params, o_tm1, q):
+    a = networks.policy_apply(policy_params, o_tm1)
+    z_of = lambda a: networks.critic_apply(critic_params, o_tm1, a, q)              # [B, n]; rows independent
+    risk_grad = jax.grad(lambda a: jnp.sum(risk_measure.from_samples(z_of(a))))(a)
+    mean_grad = jax.grad(lambda a: jnp.sum(jnp.mean(z_of(a), axis=-1)))(a)
+    return risk_grad, mean_grad
+
+  return SDPGLosses(critic=critic, actor=actor, action_gradients=action_gradients)

@@ -67,7 +67,9 @@ class LearningActor(core.Actor):
       all_metrics.append(metrics)
       steps = self._counter.increment(learner_steps=1)["learner_steps"]
       if steps % self._log_every == 0:
-        self.last_metrics = {k: float(v) for k, v in metrics.items()}
+        diagnose = getattr(self._learner, "diagnose", None)
+        extra = diagnose() if diagnose is not None else {}
+        self.last_metrics = {k: float(v) for k, v in {**metrics, **extra}.items()}
         self._logger.write({"env_steps": self._counter.get("train_steps"), "learner_steps": steps,
                             **self.last_metrics})
     if all_metrics:

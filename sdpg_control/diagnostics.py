@@ -1,0 +1,13 @@
+"""Diagnostics of a risk-aware actor that say why it behaves as it does (logged to learner.csv at log time only)."""
+import jax.numpy as jnp
+
+
+def gradient_cosine(g_risk, g_mean, eps: float = 1e-12):
+  """Mean over the batch of the cosine between the risk measure's and the mean's action gradients.
+
+  g_risk, g_mean: [B, A] (d rho / d a and d E[Z] / d a at a = pi(o)) -> []. 1: the risk measure pushes the actor the
+  way the mean does (it changes nothing); below 1 it asks for something else; near 0 or negative, the opposite.
+  """
+  dot = jnp.sum(g_risk * g_mean, axis=-1)
+  norms = jnp.linalg.norm(g_risk, axis=-1) * jnp.linalg.norm(g_mean, axis=-1)
+  return jnp.mean(dot / (norms + eps))
