@@ -18,7 +18,11 @@ flags.DEFINE_string("checkpoint", None, "A checkpoint file (default: the latest 
 flags.DEFINE_integer("episodes", 100, "Deterministic evaluation episodes.")
 flags.DEFINE_integer("seed", 12345, "Seed of the evaluation environment.")
 flags.DEFINE_integer("critic_samples", 200, "SDPG: return samples drawn from the critic per initial state.")
-flags.DEFINE_string("risk", None, "Also report the critic's view under this risk measure (e.g. cvar0.25).")
+flags.DEFINE_string("risk", None, "Also report the critic's view under this risk measure (e.g. cvar0.25). For a run "
+                    "trained with a risk range (--risk=cvar:0.05..1): the level to evaluate the actor at (default: "
+                    "the range's upper end).")
+flags.DEFINE_list("risk_levels", None, "For a run trained with a risk range: evaluate the actor at each of these "
+                  "levels (e.g. 0.05,0.1,0.25,0.5,1) and write risk_levels.csv and risk_levels.png.")
 flags.DEFINE_string("task", None, "Evaluate on this task instead (same observation and action spec).")
 flags.DEFINE_bool("video", False, "Render the first episode to video.gif. The offscreen renderer is chosen "
                   "automatically (EGL, then OSMesa; MUJOCO_GL overrides); without one the rest still runs.")
@@ -42,10 +46,9 @@ def main(argv):
   if FLAGS.video:  # before MuJoCo is imported: it reads MUJOCO_GL once
     from sdpg_control import rendering
     renderer = rendering.select_backend(user_gl)
-  import numpy as np
   import risk
   import agents
-  from sdpg_control import checkpointing, envs, evaluation, specs
+  from sdpg_control import checkpointing, conditioning, envs, evaluation, specs
   from sdpg_control.experiments import config as experiment_config
   from sdpg_control.experiments.run_experiment import _write_json, restore_learner
 
@@ -66,9 +69,39 @@ def main(argv):
   except ValueError as e:
     fail(str(e))
   train_measure = risk.parse(saved["risk"])
+  conditioned = isinstance(train_measure, risk.RiskRange)
+  level, levels = None, []
+  if conditioned:
+    level = train_measure.high
+    if extra is not None:
+      if not isinstance(extra, risk.RiskMeasure) or extra.name != train_measure.name:
+        fail(f"--risk={FLAGS.risk}: this actor was trained on the range {train_measure}; give a level of it, e.g. "
+             f"--risk={train_measure.name}{train_measure.low!r}")
+      if not train_measure.contains(extra.param):
+        fail(f"--risk={FLAGS.risk}: level {extra.param!r} is outside the trained range {train_measure} "
+             f"({train_measure.low!r} to {train_measure.high!r})")
+      level, extra = extra.param, None
+  if FLAGS.risk_levels:
+    if not conditioned:
+      fail(f"--risk_levels needs a run trained with a risk range (e.g. --risk=cvar:0.05..1); this run has "
+           f"--risk={train_measure}")
+    for text in FLAGS.risk_levels:
+      try:
+        value = float(text)
+      except ValueError:
+        fail(f"--risk_levels: {text!r} is not a number")
+      if not train_measure.contains(value):
+        fail(f"--risk_levels: level {value!r} is outside the trained range {train_measure} "
+             f"({train_measure.low!r} to {train_measure.high!r})")
+      levels.append(value)
   task = FLAGS.task or exp["task"]
+
+  def environment(name, seed, at_level):
+    env = envs.make_environment(name, seed, exp["action_repeat"], exp["time_limit"])
+    return conditioning.LevelObservation(env, train_measure, level=at_level) if conditioned else env
+
   try:
-    env = envs.make_environment(task, FLAGS.seed, exp["action_repeat"], exp["time_limit"])
+    env = environment(task, FLAGS.seed, level)
   except envs.UnknownTaskError as e:
     fail(str(e))
   _, config_cls = agents.AGENTS[saved["agent"]]
@@ -78,8 +111,7 @@ def main(argv):
     fail(f"{config_path}: agent config: {e}")
   builder = agents.make_builder(saved["agent"], agent_config)
   spec = specs.make_environment_spec(env)
-  train_env = envs.make_environment(exp["task"], 0, exp["action_repeat"], exp["time_limit"])
-  train_spec = specs.make_environment_spec(train_env)
+  train_spec = specs.make_environment_spec(environment(exp["task"], 0, level))
   if (spec.obs_dim, spec.act_dim) != (train_spec.obs_dim, train_spec.act_dim):
     fail(f"task {task!r} has observation/action sizes {(spec.obs_dim, spec.act_dim)}, the policy was trained on "
          f"{exp['task']!r} with {(train_spec.obs_dim, train_spec.act_dim)}")
@@ -95,28 +127,18 @@ def main(argv):
   out = FLAGS.out or os.path.join(FLAGS.workdir, "evaluation" if task == exp["task"] else f"evaluation_{task}")
   os.makedirs(out, exist_ok=True)
 
-  episodes = evaluation.run_episodes(env, builder.make_policy(spec, evaluation=True), policy_params, FLAGS.episodes,
-                                     agent_config.discount, FLAGS.seed)
+  policy_fn = builder.make_policy(spec, evaluation=True)
+  actor_measure = train_measure.measure(level) if conditioned else train_measure
+  episodes, critic, (values, weights, dist) = _evaluate(env, builder, spec, policy_fn, policy_params, critic_params,
+                                                        agent_config.discount, [actor_measure] + ([extra] if extra
+                                                                                                   else []))
   report = risk.episode_risk_report(episodes["returns"], seed=FLAGS.seed)
-  dist = builder.return_distribution(spec, critic_params, episodes["initial_observations"],
-                                     episodes["initial_actions"], FLAGS.seed, FLAGS.critic_samples)
-  values, weights = evaluation.pooled_prediction(dist)
-  mc = episodes["discounted_returns"]
-  critic = {
-      "w1_predicted_vs_monte_carlo": evaluation.wasserstein1(values, weights, mc, np.ones_like(mc)),
-      "predicted_mean": float(np.sum(values * weights) / np.sum(weights)),
-      "monte_carlo_discounted_mean": float(mc.mean()),
-      "discount": agent_config.discount,
-      "samples_per_state": FLAGS.critic_samples if dist.samples is not None else None,
-      "atoms": None if dist.atoms is None else len(dist.atoms),
-  }
-  for measure in [train_measure] + ([extra] if extra else []):
-    critic[f"predicted_{measure}"] = float(np.mean(evaluation.critic_view(dist, measure)))
-    critic[f"monte_carlo_{measure}"] = float(measure.from_samples(mc))
   policy = {"saturated_action_fraction": episodes["saturated_fraction"],
             "saturation_level": evaluation.SATURATION_LEVEL}
   report.update({"task": task, "trained_on": exp["task"], "agent": saved["agent"], "risk": str(train_measure),
                  "checkpoint": path, "critic": critic, "policy": policy})
+  if conditioned:
+    report["level"] = level
   if "risk_events" in episodes:
     report["risk_events"] = evaluation.risk_event_report(episodes["risk_events"], episodes["lengths"])
   _write_json(os.path.join(out, "report.json"), report)
@@ -131,9 +153,79 @@ def main(argv):
         f"{critic['monte_carlo_discounted_mean']:.2f}")
   print(f"policy: {100 * policy['saturated_action_fraction']:.1f}% of action components saturated "
         f"(|a| > {evaluation.SATURATION_LEVEL}, where tanh' < 0.01)")
+  if levels:
+    rows = []
+    for value in levels:
+      at = train_measure.measure(value)
+      eps, crit, _ = _evaluate(environment(task, FLAGS.seed, value), builder, spec, policy_fn, policy_params,
+                               critic_params, agent_config.discount, [at])
+      row = {"level": value, "return_mean": float(eps["returns"].mean()),
+             "return_cvar_0.1": float(risk.RiskMeasure("cvar", 0.1).from_samples(eps["returns"])),
+             "risk_events_per_episode": float(eps["risk_events"].mean()) if "risk_events" in eps else float("nan"),
+             "predicted_mean": crit["predicted_mean"], "predicted_risk": crit[f"predicted_{at}"],
+             "monte_carlo_discounted_mean": crit["monte_carlo_discounted_mean"],
+             "monte_carlo_risk": crit[f"monte_carlo_{at}"]}
+      rows.append(row)
+      print(f"level {value:g}: return {row['return_mean']:.1f}, CVaR-0.1 {row['return_cvar_0.1']:.1f}, risky events "
+            f"{row['risk_events_per_episode']:.2f}/episode; critic {at} {row['predicted_risk']:.2f} "
+            f"(Monte-Carlo {row['monte_carlo_risk']:.2f})")
+    from sdpg_control.experiments import sweep
+    sweep.write_csv(os.path.join(out, "risk_levels.csv"), rows)
+    _plot_levels(out, rows, train_measure)
   if FLAGS.video:
     _video(task, exp, builder, spec, policy_params, out, renderer)
   print(f"written to {out}")
+
+
+def _evaluate(env, builder, spec, policy_fn, policy_params, critic_params, discount, measures):
+  """Deterministic episodes on ``env`` and the critic's view at their initial states: (episodes, critic dict,
+  (pooled values, weights, distribution))."""
+  import numpy as np
+  from sdpg_control import evaluation
+  episodes = evaluation.run_episodes(env, policy_fn, policy_params, FLAGS.episodes, discount, FLAGS.seed)
+  dist = builder.return_distribution(spec, critic_params, episodes["initial_observations"],
+                                     episodes["initial_actions"], FLAGS.seed, FLAGS.critic_samples)
+  values, weights = evaluation.pooled_prediction(dist)
+  mc = episodes["discounted_returns"]
+  critic = {
+      "w1_predicted_vs_monte_carlo": evaluation.wasserstein1(values, weights, mc, np.ones_like(mc)),
+      "predicted_mean": float(np.sum(values * weights) / np.sum(weights)),
+      "monte_carlo_discounted_mean": float(mc.mean()),
+      "discount": discount,
+      "samples_per_state": FLAGS.critic_samples if dist.samples is not None else None,
+      "atoms": None if dist.atoms is None else len(dist.atoms),
+  }
+  for measure in measures:
+    critic[f"predicted_{measure}"] = float(np.mean(evaluation.critic_view(dist, measure)))
+    critic[f"monte_carlo_{measure}"] = float(measure.from_samples(mc))
+  return episodes, critic, (values, weights, dist)
+
+
+def _plot_levels(out, rows, measure):
+  """The trade-off curve of a conditioned actor: return mean and CVaR-0.1 (and risky events) against the level."""
+  import matplotlib
+  matplotlib.use("Agg")
+  import matplotlib.pyplot as plt
+  import numpy as np
+  x = [r["level"] for r in rows]
+  fig, ax = plt.subplots(figsize=(6, 4))
+  ax.plot(x, [r["return_mean"] for r in rows], marker="o", label="mean return")
+  ax.plot(x, [r["return_cvar_0.1"] for r in rows], marker="s", linestyle="--", label="CVaR-0.1 of returns")
+  ax.set_xlabel(f"{measure.name} level the actor is conditioned on")
+  ax.set_ylabel("episode return")
+  events = [r["risk_events_per_episode"] for r in rows]
+  if not np.all(np.isnan(events)):
+    twin = ax.twinx()
+    twin.plot(x, events, color="C3", marker="^", linestyle=":", label="risky events / episode")
+    twin.set_ylabel("risky events per episode")
+    twin.legend(loc="lower right")
+  ax.legend(loc="upper left")
+  ax.set_title(f"one actor, trained on {measure}")
+  fig.tight_layout()
+  tmp = os.path.join(out, "risk_levels.tmp.png")
+  fig.savefig(tmp, dpi=100)
+  plt.close(fig)
+  os.replace(tmp, os.path.join(out, "risk_levels.png"))
 
 
 def _plots(out, episodes, values, weights, dist):

@@ -22,7 +22,9 @@ FLAGS = flags.FLAGS
 flags.DEFINE_string("task", None, "Task name, domain_task (walker_walk, cartpole_swingup, ...). See --list_tasks.")
 flags.DEFINE_enum("agent", "sdpg", ["sdpg", "d4pg"], "Agent: sdpg (sample-based critic) or d4pg (categorical critic).")
 flags.DEFINE_string("risk", "neutral", "Risk measure of the actor objective: neutral, cvar<alpha>, var<alpha>, "
-                    "wang<eta>, pow<eta>, cpw<eta>, meanstd<lambda>, meanvar<lambda>, semidev<lambda>, entropic<beta>.")
+                    "wang<eta>, pow<eta>, cpw<eta>, meanstd<lambda>, meanvar<lambda>, semidev<lambda>, entropic<beta>; "
+                    "or a range of levels, cvar:0.05..1, wang:-1..0, pow:-2..0: one actor conditioned on the level, "
+                    "which evaluate.py --risk / --risk_levels then chooses.")
 flags.DEFINE_integer("seed", 0, "Random seed (environments, networks, replay, exploration, noise).")
 flags.DEFINE_enum("preset", "control", ["control", "paper"], "Named defaults of the agent and the experiment: "
                   "control (the Control Suite recipe: agents/*/README.md) or paper (the SDPG paper's settings). "
@@ -139,6 +141,8 @@ def resolve():
       "runs", f"{agent}_{task}_{measure}_seed{seed}_{time.strftime('%Y%m%d-%H%M%S')}")
   if not FLAGS.resume and os.path.exists(os.path.join(workdir, "config.json")):
     fail(f"{workdir!r} already holds a run; pass --resume to continue it, or choose another --workdir")
+  if FLAGS.num_actors > 0 and isinstance(measure, risk.RiskRange):
+    fail(f"--risk={measure} (a range: one actor conditioned on the level) does not work with --num_actors yet")
   if FLAGS.num_actors > 0:
     try:
       import ray  # noqa: F401

@@ -60,10 +60,11 @@ def wang(u, eta):
 def pow_(u, eta):
   """Pow(eta): ``g(u) = 1 - (1 - u)**(1 + |eta|)`` for ``eta < 0`` (risk-averse), ``g(u) = u**(1 + eta)`` for
   ``eta >= 0`` (risk-seeking). IQN: ``beta(tau) = 1 - (1 - tau)**(1 / (1 + |eta|))`` resp. ``tau**(1 / (1 + eta))``.
+  ``eta`` may be a traced array (a risk level per example): both branches are computed and one is selected.
   """
-  if eta < 0:
-    return 1.0 - jnp.power(jnp.clip(1.0 - u, 0.0, 1.0), 1.0 + abs(eta))
-  return jnp.power(jnp.clip(u, 0.0, 1.0), 1.0 + eta)
+  averse = 1.0 - jnp.power(jnp.clip(1.0 - u, 0.0, 1.0), 1.0 + jnp.abs(eta))
+  seeking = jnp.power(jnp.clip(u, 0.0, 1.0), 1.0 + jnp.maximum(eta, 0.0))
+  return jnp.where(eta < 0, averse, seeking)
 
 
 def cpw_weighting(tau, eta):

@@ -164,15 +164,98 @@ def _apply(g, param, u):
   return g(u, param)
 
 
-def parse(spec: str) -> RiskMeasure:
+RANGE_KINDS = ("cvar", "wang", "pow")
+"""Measures whose parameter can be a range (``cvar:0.05..1``): distortions whose ``g(u, param)`` takes a traced
+parameter, so that each example of a batch can have its own level."""
+_RANGE = re.compile(r"([a-z]+):(.*)\.\.(.*)", re.DOTALL)
+
+
+@dataclasses.dataclass(frozen=True)
+class RiskRange:
+  """A family of risk measures ``name<level>`` for levels in ``[low, high]``, for an actor conditioned on the level.
+
+  ``parse("cvar:0.05..1")``; ``str(r)`` parses back to an equal range. ``measure(level)`` is the fixed-level
+  :class:`RiskMeasure`; ``from_samples(z, level)`` and ``from_categorical(probs, atoms, level)`` take the level as an
+  array (one per example, broadcast against the leading axes), so that every transition of a batch can be scored at
+  its own level inside one jitted update.
+  """
+  name: str
+  low: float
+  high: float
+
+  def __post_init__(self):
+    spec = str(self)
+    if self.name not in RANGE_KINDS:
+      raise ValueError(f"risk spec {spec!r}: a range needs a measure with a level; ranges are supported for "
+                       f"{', '.join(RANGE_KINDS)}")
+    low = _validate(self.name, self.low, spec)
+    high = _validate(self.name, self.high, spec)
+    if not low < high:
+      raise ValueError(f"risk spec {spec!r}: the range must go from low to high ({low!r} is not below {high!r})")
+    object.__setattr__(self, "low", low)
+    object.__setattr__(self, "high", high)
+
+  def __str__(self) -> str:
+    return f"{self.name}:{self.low!r}..{self.high!r}"
+
+  @property
+  def is_risk_averse(self) -> bool:
+    return _KINDS[self.name].averse(self.low)
+
+  def contains(self, level: float) -> bool:
+    return self.low <= float(level) <= self.high
+
+  def measure(self, level: float) -> RiskMeasure:
+    """The fixed-level measure ``name<level>``; a level outside the range is a ValueError naming the range."""
+    if not self.contains(level):
+      raise ValueError(f"risk level {level!r} is outside the trained range {self} (from {self.low!r} to "
+                       f"{self.high!r})")
+    return RiskMeasure(self.name, float(level))
+
+  def from_samples(self, z, level):
+    """The measure at ``level[...]`` of samples ``z[..., N]`` -> ``[...]``."""
+    z = measures.as_float(z)
+    level = jnp.broadcast_to(jnp.asarray(level, z.dtype), z.shape[:-1])
+    g = _KINDS[self.name].distortion
+    flat = jax.vmap(lambda zb, lb: measures.distorted_from_samples(zb, functools.partial(_apply, g, lb)))
+    return flat(z.reshape((-1, z.shape[-1])), level.reshape(-1)).reshape(z.shape[:-1])
+
+  def from_categorical(self, probs, atoms, level):
+    """The measure at ``level[...]`` of ``probs[..., K]`` on ascending ``atoms[K]`` -> ``[...]``."""
+    probs = measures.as_float(probs)
+    atoms = jnp.asarray(atoms, probs.dtype)
+    level = jnp.broadcast_to(jnp.asarray(level, probs.dtype), probs.shape[:-1])
+    g = _KINDS[self.name].distortion
+    flat = jax.vmap(lambda pb, lb: measures.distorted_from_categorical(pb, atoms, functools.partial(_apply, g, lb)))
+    return flat(probs.reshape((-1, probs.shape[-1])), level.reshape(-1)).reshape(probs.shape[:-1])
+
+
+def _parse_range(spec: str, text: str) -> RiskRange:
+  match = _RANGE.fullmatch(text)
+  if not match:
+    raise ValueError(f"risk spec {spec!r}: a range is written <measure>:<low>..<high>, e.g. cvar:0.05..1")
+  name, low, high = match.group(1), match.group(2).strip(), match.group(3).strip()
+  if name in _KINDS and _KINDS[name].param is None:
+    raise ValueError(f"risk spec {spec!r}: {name!r} takes no level, so it has no range; ranges are supported for "
+                     f"{', '.join(RANGE_KINDS)}")
+  for part, which in ((low, "low"), (high, "high")):
+    if not _NUMBER.fullmatch(part):
+      raise ValueError(f"risk spec {spec!r}: malformed {which} end {part!r}; write the range like cvar:0.05..1")
+  return RiskRange(name, float(low), float(high))
+
+
+def parse(spec: str):
   """Parses ``neutral``, ``cvar<alpha>``, ``var<alpha>``, ``wang<eta>``, ``pow<eta>``, ``cpw<eta>``,
-  ``meanstd<lambda>``, ``meanvar<lambda>``, ``semidev<lambda>``, ``entropic<beta>``; numbers like ``0.1``, ``-0.75``,
-  ``1e-2``. Raises ``ValueError`` naming the spec, the problem and what is allowed."""
-  if isinstance(spec, RiskMeasure):
+  ``meanstd<lambda>``, ``meanvar<lambda>``, ``semidev<lambda>``, ``entropic<beta>`` into a :class:`RiskMeasure`,
+  and a range of levels ``cvar:0.05..1``, ``wang:-1..0``, ``pow:-2..0`` into a :class:`RiskRange`; numbers like
+  ``0.1``, ``-0.75``, ``1e-2``. Raises ``ValueError`` naming the spec, the problem and what is allowed."""
+  if isinstance(spec, (RiskMeasure, RiskRange)):
     return spec
   if not isinstance(spec, str):
     raise ValueError(f"risk spec must be a string, got {spec!r}; allowed: {allowed_specs()}")
   text = spec.strip()
+  if ":" in text:
+    return _parse_range(spec, text)
   match = _SPEC.fullmatch(text)
   if not match:
     raise ValueError(f"risk spec {spec!r}: expected a measure name then a number (e.g. cvar0.1); "

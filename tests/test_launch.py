@@ -90,6 +90,12 @@ def test_run_smoke_and_evaluate(agent, tmp_path):
     (["--task=cartpole_balance", "--action_repeat=0"], "ExperimentConfig.action_repeat = 0 is not allowed"),
     (["--resume", "--workdir=nowhere"], "holds no run"),
     (["--task=walker_walk+psh"], "unknown modifier '+psh'"),
+    # risk ranges (one actor conditioned on the level):
+    (["--task=walker_walk", "--risk=cvar:1..0.05"], "must go from low to high"),
+    (["--task=walker_walk", "--risk=cvar:0..1"], "alpha = 0.0 is out of range"),
+    (["--task=walker_walk", "--risk=neutral:0..1"], "'neutral' takes no level, so it has no range"),
+    (["--task=walker_walk", "--risk=cvar:0.1.."], "malformed high end"),
+    (["--task=walker_walk", "--risk=cvar:0.05..1", "--num_actors=2"], "does not work with --num_actors"),
     (["--task=walker_walk+push:rate=1000"], "must lie in [0, 1]"),
 ])
 def test_bad_flags_fail_before_creating_anything(args, message, tmp_path):
@@ -125,8 +131,8 @@ def test_workdir_with_another_run_needs_resume(tmp_path):
   assert os.listdir(tmp_path / "run") == ["config.json"]
 
 
-def _experiment(workdir, num_steps, agent="sdpg", task="cartpole_balance"):
-  config = ExperimentConfig(task=task, agent=agent, risk="cvar0.5", seed=1, num_steps=num_steps,
+def _experiment(workdir, num_steps, agent="sdpg", task="cartpole_balance", risk_spec="cvar0.5"):
+  config = ExperimentConfig(task=task, agent=agent, risk=risk_spec, seed=1, num_steps=num_steps,
                             eval_every=100, eval_episodes=1, min_replay_size=40, checkpoint_every=100,
                             time_limit=1.0, learner_log_every=10)
   agent_config = (SDPGConfig(batch_size=16, num_samples=5, critic_hidden_sizes=(16, 16), policy_hidden_sizes=(16,))
@@ -135,15 +141,18 @@ def _experiment(workdir, num_steps, agent="sdpg", task="cartpole_balance"):
   return Experiment(config, agents.make_builder(agent, agent_config), str(workdir), progress=False)
 
 
-@pytest.mark.parametrize("agent, task", [("sdpg", "cartpole_balance"), ("d4pg", "cartpole_balance"),
-                                         ("sdpg", "point_mass_risky+push:rate=5+action_noise")])
-def test_stopped_and_resumed_run_equals_uninterrupted_run(agent, task, tmp_path):
-  # The risky task with both modifiers checks that the task's and the wrappers' random states resume too.
-  straight = _experiment(tmp_path / "straight", 300, agent, task)
+@pytest.mark.parametrize("agent, task, risk_spec", [
+    ("sdpg", "cartpole_balance", "cvar0.5"), ("d4pg", "cartpole_balance", "cvar0.5"),
+    ("sdpg", "point_mass_risky+push:rate=5+action_noise", "cvar0.5"),
+    ("d4pg", "cartpole_balance", "cvar:0.05..1")])
+def test_stopped_and_resumed_run_equals_uninterrupted_run(agent, task, risk_spec, tmp_path):
+  # The risky task with both modifiers checks that the task's and the wrappers' random states resume too; the risk
+  # range, that the training levels (per episode and per replay batch) resume too.
+  straight = _experiment(tmp_path / "straight", 300, agent, task, risk_spec)
   straight.run()
-  first = _experiment(tmp_path / "resumed", 200, agent, task)  # stops at a checkpoint (an episode boundary)
+  first = _experiment(tmp_path / "resumed", 200, agent, task, risk_spec)  # stops at a checkpoint (an episode boundary)
   first.run()
-  second = _experiment(tmp_path / "resumed", 300, agent, task)
+  second = _experiment(tmp_path / "resumed", 300, agent, task, risk_spec)
   second.restore()
   assert second.counter.get("train_steps") == 200
   second.run()
@@ -232,3 +241,32 @@ def test_risky_task_run_and_evaluate_report_risk_events(tmp_path):
   # 5 pushes per second over 1 s episodes: about 5 per episode (a push lasts 0.1 s = 5 steps and blocks new ones).
   assert events["episodes"] == 4 and events["per_episode_mean"] > 1 and 0 < events["per_step"] < 1
   assert "risky events:" in result.stdout
+
+
+def test_conditioned_actor_run_evaluate_at_levels_and_refusals(tmp_path):
+  workdir = tmp_path / "run"
+  result = run("run.py", "--agent=sdpg", "--risk=cvar:0.05..1", f"--config={TINY['sdpg']}", f"--workdir={workdir}",
+               *SMALL_RUN, cwd=tmp_path)
+  assert result.returncode == 0, result.stderr[-3000:]
+  assert json.loads((workdir / "config.json").read_text())["risk"] == "cvar:0.05..1.0"  # the range is stored
+  result = run("evaluate.py", f"--workdir={workdir}", "--episodes=2", "--critic_samples=20", "--risk=cvar0.1",
+               "--risk_levels=0.05,0.5,1", cwd=tmp_path)
+  assert result.returncode == 0, result.stderr[-3000:]
+  report = json.loads((workdir / "evaluation" / "report.json").read_text())
+  assert report["level"] == 0.1 and "predicted_cvar0.1" in report["critic"]
+  rows = (workdir / "evaluation" / "risk_levels.csv").read_text().strip().splitlines()
+  assert rows[0].startswith("level,return_mean,return_cvar_0.1,risk_events_per_episode,predicted_mean,predicted_risk")
+  assert [float(r.split(",")[0]) for r in rows[1:]] == [0.05, 0.5, 1.0]
+  assert (workdir / "evaluation" / "risk_levels.png").exists()
+  for args, message in ((["--risk=cvar0.01"], "level 0.01 is outside the trained range cvar:0.05..1.0"),
+                        (["--risk=wang-0.5"], "trained on the range cvar:0.05..1.0"),
+                        (["--risk_levels=0.5,2"], "level 2.0 is outside the trained range")):
+    out = tmp_path / "refused"
+    result = run("evaluate.py", f"--workdir={workdir}", "--episodes=1", f"--out={out}", *args, cwd=tmp_path)
+    assert result.returncode == 2 and message in result.stderr, result.stderr[-2000:]
+    assert not out.exists()  # nothing written
+  # --resume keeps the range (and a larger --num_steps extends the run)
+  result = run("run.py", "--resume", f"--workdir={workdir}", "--num_steps=400", cwd=tmp_path)
+  assert result.returncode == 0, result.stderr[-3000:]
+  assert json.loads((workdir / "config.json").read_text())["risk"] == "cvar:0.05..1.0"
+  assert json.loads((workdir / "eval_report.json").read_text())["env_steps"] == 400

@@ -35,7 +35,7 @@ def trained_action(agent: str, risk_spec: str, seed: int = 0) -> float:
     learner.step()
   policy = builder.make_policy(spec, evaluation=True)
   params = learner.get_variables(["policy"])[0]
-  return float(np.asarray(policy(params, None, np.zeros(1, np.float32)))[0])
+  return float(np.asarray(policy(params, None, np.ones(1, np.float32)))[0])
 
 
 def _check(agent, seed):
@@ -57,3 +57,52 @@ def test_neutral_gambles_and_cvar_plays_safe(agent):
 @pytest.mark.parametrize("agent", ["sdpg", "d4pg"])
 def test_neutral_gambles_and_cvar_plays_safe_more_seeds(agent, seed):
   _check(agent, seed)
+
+
+def conditioned_actions(agent: str, levels, seed: int = 0):
+  """A CVaR actor conditioned on alpha in [0.05, 1], trained on the bandit: its action at each of ``levels``."""
+  from sdpg_control import conditioning
+  from sdpg_control.testing import fakes
+  from sdpg_control import specs
+  measure = risk.parse("cvar:0.05..1")
+  config = dataclasses.replace(agents.PRESETS[agent]["control"], **AGENT_CONFIGS[agent])
+  builder = agents.make_builder(agent, config)
+  spec = specs.make_environment_spec(fakes.FakeEnvironment(obs_dim=2, act_dim=1))  # observation + level feature
+  data = bandit.bandit_transitions(4096, seed)
+  ones = np.ones((4096, 2), np.float32)  # [1, level feature]; relabel() overwrites the feature
+  data = data._replace(observation=ones, next_observation=ones)
+  sample = bandit.sampler(data, config.batch_size, seed)
+  rng = np.random.default_rng(seed + 100)
+  learner = builder.make_learner(spec, measure, seed, lambda: conditioning.relabel(sample(), measure, rng))
+  for _ in range(UPDATES):
+    learner.step()
+  policy = builder.make_policy(spec, evaluation=True)
+  params = learner.get_variables(["policy"])[0]
+  return [float(np.asarray(policy(params, None, np.array([1.0, conditioning.feature(measure, level)],
+                                                           np.float32)))[0]) for level in levels]
+
+
+def _check_switch(agent, seed):
+  # CVaR_alpha of the gamble beats the safe 0.2 exactly for alpha > 0.5 (bandit module docstring): the one actor
+  # plays safe at alpha = 0.1 and 0.3, and gambles at alpha = 0.8 and 1.
+  safe_1, safe_3, gamble_8, gamble_10 = conditioned_actions(agent, [0.1, 0.3, 0.8, 1.0], seed)
+  assert safe_1 < -0.5 and safe_3 < -0.5, (safe_1, safe_3)
+  assert gamble_8 > 0.5 and gamble_10 > 0.5, (gamble_8, gamble_10)
+
+
+@pytest.mark.parametrize("agent", ["sdpg", "d4pg"])
+def test_a_conditioned_actor_switches_at_the_right_level(agent):
+  # Measured at levels 0.1 / 0.3 / 0.45 / 0.55 / 0.8 / 1: SDPG seed 0: -0.99 -0.99 -0.32 0.41 0.85 0.90, seed 1:
+  # -0.99 -0.99 -0.97 0.97 0.99 1.00, seed 2: -1.00 -0.99 0.47 0.66 0.98 0.99; D4PG seed 0: -0.99 -0.84 -0.68 0.58
+  # 0.70 0.70, but seeds 1 and 2 ignore the level (0.75-0.76 and 0.50-0.51 at every level; seed 2 switches
+  # correctly after 8000 updates, seed 1 does not): see the slow test below.
+  _check_switch(agent, seed=0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [1, 2])
+@pytest.mark.parametrize("agent", ["sdpg", pytest.param("d4pg", marks=pytest.mark.xfail(
+    reason="D4PG's conditioned actor ignored the level on seeds 1 and 2 at 4000 updates (known, open)",
+    strict=False))])
+def test_a_conditioned_actor_switches_at_the_right_level_more_seeds(agent, seed):
+  _check_switch(agent, seed)

@@ -240,3 +240,30 @@ def test_episode_risk_report():
     assert stat["ci_low"] <= stat["value"] + 1e-9 and stat["value"] <= stat["ci_high"] + 1e-9
   assert risk.episode_risk_report(returns, seed=0, num_bootstrap=500) == report  # seeded
   assert "cvar_0.1" in risk.format_report(report)
+
+
+def test_risk_range_parses_scores_each_row_at_its_level_and_refuses_bad_ranges():
+  r = risk.parse("cvar:0.05..1")
+  assert isinstance(r, risk.RiskRange) and risk.parse(str(r)) == r and (r.low, r.high) == (0.05, 1.0)
+  z = jnp.array([[4.0, 1.0, 3.0, 2.0], [4.0, 1.0, 3.0, 2.0]])
+  # row 0 at alpha 0.25: the lowest quarter of {1, 2, 3, 4} is 1; row 1 at alpha 1: the mean 2.5
+  np.testing.assert_allclose(r.from_samples(z, jnp.array([0.25, 1.0])), [1.0, 2.5], rtol=1e-6)
+  # categorical: probs (.5, .5) on atoms (0, 10): CVaR-0.5 = 0, CVaR-1 = 5, the same as the fixed measures
+  probs = jnp.array([[0.5, 0.5], [0.5, 0.5]])
+  np.testing.assert_allclose(r.from_categorical(probs, jnp.array([0.0, 10.0]), jnp.array([0.5, 1.0])), [0.0, 5.0],
+                             atol=1e-5)
+  w = risk.parse("wang:-1..0")
+  np.testing.assert_allclose(w.from_samples(z[:1], jnp.array([-0.75])), risk.parse("wang-0.75").from_samples(z[0]),
+                             rtol=1e-5)
+  p = risk.parse("pow:-2..0")
+  np.testing.assert_allclose(p.from_samples(z[:1], jnp.array([-2.0])), risk.parse("pow-2").from_samples(z[0]),
+                             rtol=1e-5)
+  assert r.measure(0.1) == risk.parse("cvar0.1")
+  with pytest.raises(ValueError, match="outside the trained range cvar:0.05..1.0"):
+    r.measure(0.01)
+  for bad, message in (("cvar:1..0.05", "must go from low to high"), ("cvar:0..1", "alpha = 0.0 is out of range"),
+                       ("neutral:0..1", "takes no level"), ("cvar:0.1..", "malformed high end"),
+                       ("meanstd:0..1", "ranges are supported for cvar, wang, pow"),
+                       ("cvar:0.1-0.5", "a range is written")):
+    with pytest.raises(ValueError, match=message):
+      risk.parse(bad)

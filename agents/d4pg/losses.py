@@ -8,7 +8,7 @@ import rlax
 from agents.d4pg.config import D4PGConfig
 from agents.d4pg.networks import D4PGNetworks
 from risk import RiskMeasure
-from sdpg_control import saturation, types
+from sdpg_control import conditioning, saturation, types
 
 
 def categorical_critic_loss(logits_tm1, r_t, d_t, logits_t, atoms):
@@ -57,7 +57,7 @@ def make_losses(networks: D4PGNetworks, config: D4PGConfig, risk_measure: RiskMe
   def q_risk(critic_params, o, a):
     """The risk-measured value of one (o [O], a [A]), and its mean as the auxiliary output."""
     probs = jax.nn.softmax(networks.critic_apply(critic_params, o, a))
-    return risk_measure.from_categorical(probs, atoms), jnp.sum(probs * atoms)
+    return conditioning.risk_of_categorical(risk_measure, probs, atoms, o), jnp.sum(probs * atoms)
 
   def actor(policy_params, critic_params, o_tm1):
     u = networks.policy_pre_tanh(policy_params, o_tm1)

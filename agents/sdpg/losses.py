@@ -9,7 +9,7 @@ import rlax
 from agents.sdpg.config import SDPGConfig
 from agents.sdpg.networks import SDPGNetworks
 from risk import RiskMeasure, measures
-from sdpg_control import saturation, types
+from sdpg_control import conditioning, saturation, types
 
 
 def tau_hat(n: int):
@@ -73,7 +73,7 @@ class SDPGLosses(NamedTuple):
 def _risk_and_mean(networks, risk_measure, critic_params, o, a, q):
   """rho(G(q | o, a)) [B] and, as an aux output, the mean of the samples."""
   z = networks.critic_apply(critic_params, o, a, q)
-  return risk_measure.from_samples(z), jnp.mean(z)
+  return conditioning.risk_of_samples(risk_measure, z, o), jnp.mean(z)
 
 
 def make_losses(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMeasure) -> SDPGLosses:
@@ -95,7 +95,7 @@ def make_losses(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMe
     a = jnp.tanh(u)
     if config.dqda_clipping is None:
       z = networks.critic_apply(critic_params, o_tm1, a, q)
-      q_risk = risk_measure.from_samples(z)
+      q_risk = conditioning.risk_of_samples(risk_measure, z, o_tm1)
       losses, q_mean = -q_risk, jnp.mean(z)
     else:
       # The same gradient through rlax's DPG loss, with each transition's d rho / d a clipped to an L2 norm first.
@@ -111,7 +111,7 @@ def make_losses(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMe
   def action_gradients(policy_params, critic_params, o_tm1, q):
     a = networks.policy_apply(policy_params, o_tm1)
     z_of = lambda a: networks.critic_apply(critic_params, o_tm1, a, q)              # [B, n]; rows independent
-    risk_grad = jax.grad(lambda a: jnp.sum(risk_measure.from_samples(z_of(a))))(a)
+    risk_grad = jax.grad(lambda a: jnp.sum(conditioning.risk_of_samples(risk_measure, z_of(a), o_tm1)))(a)
     mean_grad = jax.grad(lambda a: jnp.sum(jnp.mean(z_of(a), axis=-1)))(a)
     return risk_grad, mean_grad
 

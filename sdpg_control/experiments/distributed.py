@@ -23,7 +23,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from sdpg_control import actors, core, envs, specs, types
+from sdpg_control import actors, conditioning, core, envs, specs, types
 from sdpg_control.experiments.builder import AgentBuilder
 from sdpg_control.experiments.config import ExperimentConfig
 from sdpg_control.experiments.run_experiment import DivergenceError, Experiment
@@ -105,6 +105,9 @@ class DistributedExperiment(Experiment):
     if refresh_every < 1:
       raise ValueError(f"refresh_every must be >= 1, got {refresh_every}")
     super().__init__(config, builder_factory(), workdir, progress)
+    if conditioning.is_conditioned(self.measure):
+      raise ValueError(f"a risk range ({self.measure}) trains a conditioned actor, which --num_actors does not support "
+                       "yet; train it in one process")
     self.builder_factory = builder_factory
     self.num_actors, self.chunk_size, self.refresh_every = num_actors, chunk_size, refresh_every
     self.actor_num_cpus = actor_num_cpus

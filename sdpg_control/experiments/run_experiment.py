@@ -11,7 +11,7 @@ import jax
 import numpy as np
 
 import risk
-from sdpg_control import actors, checkpointing, core, counting, environment_loop, envs, loggers, specs
+from sdpg_control import actors, checkpointing, conditioning, core, counting, environment_loop, envs, loggers, specs
 from sdpg_control.envs import state as env_state
 from sdpg_control.experiments.builder import AgentBuilder
 from sdpg_control.experiments.config import (RUN_FORMAT, ExperimentConfig, RunFormatError, target_lag_frames,
@@ -121,13 +121,22 @@ class Experiment:
     seed = config.seed
     self.env = envs.make_environment(config.task, seed, config.action_repeat, config.time_limit)
     self.eval_env = envs.make_environment(config.task, seed + 10_000, config.action_repeat, config.time_limit)
+    sample_levels = lambda batch: batch
+    if conditioning.is_conditioned(self.measure):
+      # One actor for every level of the range: training episodes draw a level each, evaluation holds the range's
+      # upper end (its least risk-averse level), and every replay batch is relabelled with fresh levels.
+      self.env = conditioning.LevelObservation(self.env, self.measure, seed=seed + 20_000)
+      self.eval_env = conditioning.LevelObservation(self.eval_env, self.measure, level=self.measure.high)
+      self._level_rng = np.random.default_rng(seed + 30_000)
+      sample_levels = lambda batch: conditioning.relabel(batch, self.measure, self._level_rng)
     self.spec = specs.make_environment_spec(self.env)
     self.counter = counting.Counter()
     self.replay = ReplayBuffer(agent_config.max_replay_size, self.spec.obs_dim, self.spec.act_dim, seed=seed)
 
     self.adder = NStepAdder(self.insert, agent_config.n_step, agent_config.discount)
     batch_size = agent_config.batch_size
-    self.learner = builder.make_learner(self.spec, self.measure, seed, lambda: self.replay.sample(batch_size))
+    self.learner = builder.make_learner(self.spec, self.measure, seed,
+                                        lambda: sample_levels(self.replay.sample(batch_size)))
     self.actor = actors.FeedForwardActor(builder.make_policy(self.spec, evaluation=False), self.learner, seed + 1,
                                          self.adder)
     self.eval_actor = actors.FeedForwardActor(builder.make_policy(self.spec, evaluation=True), self.learner,
@@ -180,6 +189,7 @@ class Experiment:
         "eval_counter": self.eval_counter.save(),
         "env": env_state.get_random_state(self.env), "eval_env": env_state.get_random_state(self.eval_env),
         "schedule": {"next_eval": self._next_eval, "last_checkpoint": self._last_checkpoint},
+        **({"level_rng": self._level_rng.bit_generator.state} if conditioning.is_conditioned(self.measure) else {}),
     }
 
   def save_checkpoint(self) -> str:
@@ -215,6 +225,8 @@ class Experiment:
     self.eval_counter.restore(tree["eval_counter"])
     env_state.set_random_state(self.env, tree["env"])
     env_state.set_random_state(self.eval_env, tree["eval_env"])
+    if conditioning.is_conditioned(self.measure):
+      self._level_rng.bit_generator.state = tree["level_rng"]
     self._next_eval = int(tree["schedule"]["next_eval"])
     self._last_checkpoint = int(tree["schedule"]["last_checkpoint"])
     self._truncate_logs(self.counter.get("train_steps"))

@@ -2,7 +2,8 @@
 
 One action component ``a`` in [-1, 1] sets the share ``w = (a + 1) / 2`` of a gamble ``X`` taken on top of a safe
 payoff 0.2: ``r = 0.2 + w (X - 0.2)``, ``X = +1.5`` with probability 0.9 and ``-5`` with probability 0.1. The episode
-ends after the one step (discount 0), and the observation is constant. Since every distorted expectation rho is
+ends after the one step (discount 0), and the observation is the constant 1 (not 0: a layer-normalised first layer
+of a zero input, plus a level feature, would see only the feature's sign). Since every distorted expectation rho is
 translation-equivariant and positively homogeneous, ``rho(r) = 0.2 + w (rho(X) - 0.2)``: the best action is ``a = +1``
 when ``rho(X) > 0.2`` and ``a = -1`` when ``rho(X) < 0.2``.
 
@@ -32,7 +33,7 @@ def bandit_transitions(num: int, seed: int = 0) -> types.Transition:
   x = np.where(rng.uniform(size=num) < LOSS_PROB, LOSS, WIN)
   w = (a[:, 0] + 1.0) / 2.0
   r = (SAFE + w * (x - SAFE)).astype(np.float32)
-  o = np.zeros((num, 1), np.float32)
+  o = np.ones((num, 1), np.float32)
   return types.Transition(observation=o, action=a, reward=r, discount=np.zeros(num, np.float32), next_observation=o)
 
 

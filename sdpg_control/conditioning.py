@@ -1,0 +1,97 @@
+"""An actor (and critic) conditioned on the risk level: pi(a | o, level) for every level of a ``risk.RiskRange``.
+
+The level enters the networks as one more observation component, its *feature* ``2 (level - low) / (high - low) - 1``
+in [-1, 1]:
+
+- acting: :class:`LevelObservation` appends the feature to every observation of an environment; a training
+  environment draws a new level uniformly from the range at every reset, an evaluation one holds a fixed level;
+- learning: :func:`relabel` gives every transition of a replay batch a fresh level, drawn uniformly (the same for
+  ``o_tm1`` and ``o_t``): the level changes what the policy does, never the dynamics, so a transition is valid data
+  at every level, and the critic, which sees the level too, learns the return distribution of the policy at that
+  level;
+- the losses read a transition's level back from its observation (:func:`level_of`) and score the critic's return
+  distribution with that level's measure (:func:`risk_of_samples`, :func:`risk_of_categorical`).
+
+A fixed risk measure (``risk.RiskMeasure``) passes through every function here unchanged, so an agent's code has one
+path for both.
+"""
+from typing import Optional
+
+import dm_env
+import numpy as np
+from dm_env import specs
+
+from risk import RiskRange
+from sdpg_control import types
+from sdpg_control.envs import wrappers
+
+
+def is_conditioned(measure) -> bool:
+  return isinstance(measure, RiskRange)
+
+
+def feature(measure: RiskRange, level):
+  """The level's network input in [-1, 1] (numpy or jnp)."""
+  return 2.0 * (level - measure.low) / (measure.high - measure.low) - 1.0
+
+
+def level_of(measure: RiskRange, observation):
+  """The level of observations [..., O + 1] whose last component is its feature -> [...]."""
+  return measure.low + (observation[..., -1] + 1.0) * 0.5 * (measure.high - measure.low)
+
+
+def risk_of_samples(measure, z, observation):
+  """The risk measure of samples z [B, N]: a fixed measure's, or each row's own level's for a range -> [B]."""
+  if is_conditioned(measure):
+    return measure.from_samples(z, level_of(measure, observation))
+  return measure.from_samples(z)
+
+
+def risk_of_categorical(measure, probs, atoms, observation):
+  """The risk measure of probs [..., K] on atoms [K] at observation [..., O(+1)] -> [...]."""
+  if is_conditioned(measure):
+    return measure.from_categorical(probs, atoms, level_of(measure, observation))
+  return measure.from_categorical(probs, atoms)
+
+
+def relabel(batch: types.Transition, measure: RiskRange, rng: np.random.Generator) -> types.Transition:
+  """The batch [B] with a fresh level per transition, drawn uniformly from the range, in both observations."""
+  levels = rng.uniform(measure.low, measure.high, size=batch.reward.shape).astype(np.float32)
+  f = feature(measure, levels)[..., None]
+  o = np.concatenate([batch.observation[..., :-1], f], axis=-1)
+  o_t = np.concatenate([batch.next_observation[..., :-1], f], axis=-1)
+  return batch._replace(observation=o, next_observation=o_t)
+
+
+class LevelObservation(wrappers.Wrapper):
+  """Appends the risk level's feature to every observation [O] -> [O + 1].
+
+  With ``level=None`` (training) a new level is drawn uniformly from the range at every reset, from the wrapper's
+  own seeded ``random`` (saved and restored with checkpoints, as the perturbations' are); with a level, that level.
+  """
+
+  def __init__(self, environment: dm_env.Environment, measure: RiskRange, seed: int = 0,
+               level: Optional[float] = None):
+    super().__init__(environment)
+    if level is not None and not measure.contains(level):
+      measure.measure(level)  # raises, naming the range
+    self._measure, self._fixed = measure, level
+    self.random = np.random.RandomState(seed)
+    self.level = level
+    inner = environment.observation_spec()
+    self._spec = specs.Array((inner.shape[0] + 1,), np.float32, name="observation")
+
+  def _append(self, timestep: dm_env.TimeStep) -> dm_env.TimeStep:
+    f = np.float32(feature(self._measure, self.level))
+    return timestep._replace(observation=np.append(timestep.observation, f).astype(np.float32))
+
+  def reset(self):
+    self.level = self._fixed if self._fixed is not None else float(
+        self.random.uniform(self._measure.low, self._measure.high))
+    return self._append(self._environment.reset())
+
+  def step(self, action):
+    return self._append(self._environment.step(action))
+
+  def observation_spec(self):
+    return self._spec
