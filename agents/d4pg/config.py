@@ -20,8 +20,9 @@ class D4PGConfig(Validated):
   """Atoms of the categorical return distribution (D4PG paper, Acme)."""
   vmin: float = setting(-150.0, Float())
   """Lowest atom of the support (Acme's control-suite value)."""
-  vmax: float = setting(150.0, Float())
-  """Highest atom of the support (Acme's control-suite value)."""
+  vmax: float = setting(250.0, Float())
+  """Highest atom of the support: Acme's 150 holds returns up to 100 (rewards in [0, 1] per step, discount 0.99);
+  at action repeat 2 a step earns up to 2 and returns reach 200, hence 250 (the same margin of 50)."""
   policy_learning_rate: float = setting(3e-4, Float(low=0.0, high=1.0, low_open=True))
   """Adam learning rate of the policy."""
   critic_learning_rate: float = setting(3e-4, Float(low=0.0, high=1.0, low_open=True))
@@ -65,6 +66,6 @@ PRESETS = {
     # The SDPG paper's D4PG baseline (400-300 ReLU, Adam 1e-4, exploration 0.3) with Acme's n-step 5 and periodic
     # target copies, and no saturation penalty: the defaults before the recipe.
     "paper": D4PGConfig(policy_hidden_sizes=(400, 300), critic_hidden_sizes=(400, 300), network="mlp",
-                        policy_learning_rate=1e-4, critic_learning_rate=1e-4, sigma=0.3, n_step=5,
+                        vmax=150.0, policy_learning_rate=1e-4, critic_learning_rate=1e-4, sigma=0.3, n_step=5,
                         target_update_tau=None, pre_tanh_penalty=0.0),
 }
