@@ -154,3 +154,23 @@ def test_extra_sweeps_are_labelled_and_the_sac_reference_is_a_column(sweep, tmp_
   assert (table[0]["paper_sdpg_mean"], table[0]["paper_sdpg_seeds"]) == (15.0, 1)
   assert table[0]["published_sac_mean"] == 200.0 and table[0]["published_sac_std"] == pytest.approx(141.4213562)
   assert learning.load_sac_reference(str(tmp_path / "missing.csv")) == {}
+
+
+def test_ablation_table_against_the_recipe(tmp_path):
+  recipe, runs = str(tmp_path / "recipe"), str(tmp_path / "ablations")
+  # evaluations at 0, 10k, 20k; budget 20k. recipe sdpg seeds: 50, 70 -> 60; row "slow" sdpg seed 0: 30 -> -30
+  write_run(recipe, "walker_walk", "sdpg_neutral_seed0", [0.0, 10.0, 50.0])
+  write_run(recipe, "walker_walk", "sdpg_neutral_seed1", [0.0, 20.0, 70.0])
+  write_run(os.path.join(runs, "slow"), "walker_walk", "sdpg_neutral_seed0", [0.0, 10.0, 30.0])
+  grid = tmp_path / "grid.yaml"
+  grid.write_text("tasks: [walker_walk]\nagents: [sdpg]\nseeds: [0, 1]\nnum_steps: 20000\n"
+                  "rows:\n  slow: {config: 'policy_learning_rate=1e-5'}\n")
+  out = tmp_path / "table"
+  result = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks", "ablations.py"), f"--grid={grid}",
+                           f"--runs_dir={runs}", f"--recipe_dir={recipe}", f"--table_dir={out}"],
+                          capture_output=True, text=True, cwd=ROOT)
+  assert result.returncode == 0, result.stderr[-2000:]
+  text = (out / "ablations.md").read_text()
+  # recipe: 60 +- 14.1 (2 seeds), auc (10 + 50) / 2 = 30 and (20 + 70) / 2 = 45 -> 37.5; row: 30, auc 20, -30
+  assert "| recipe | walker_walk | sdpg | 2 | 60.0 ± 14.1 | 37.5 ± 10.6 | +0.0 |" in text
+  assert "| slow | walker_walk | sdpg | 1 | 30.0 ± 0.0 | 20.0 ± 0.0 | -30.0 |" in text

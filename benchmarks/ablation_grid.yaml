@@ -1,0 +1,22 @@
+# The recipe's ablations (issue 15): each row changes one default of the Control Suite recipe, for both agents, on
+# walker_walk and cheetah_run, seeds 0 and 1, 100k frames, with the learning benchmark's evaluation protocol.
+#   .venv/bin/python benchmarks/ablations.py --grid=benchmarks/ablation_grid.yaml --run     # resumable, row by row
+#   .venv/bin/python benchmarks/ablations.py --grid=benchmarks/ablation_grid.yaml           # the table only
+# The "recipe" row is the learning benchmark's own runs (runs/learning, seeds 0 and 1). Rows run in this order, so a
+# partial run has the most informative rows first. A row's keys: config (a --config string for both agents, or a
+# mapping agent -> string), and any launch/sweep.py grid key (preset, action_repeat, updates_per_frame).
+tasks: [walker_walk, cheetah_run]
+agents: [sdpg, d4pg]
+seeds: [0, 1]
+num_steps: 100000
+rows:
+  lr_1e-4: {config: "policy_learning_rate=1e-4,critic_learning_rate=1e-4"}
+  action_repeat_1: {action_repeat: 1}
+  no_layernorm: {config: {sdpg: "network=mlp,normalization=none", d4pg: "network=mlp"}}
+  no_pre_tanh_penalty: {config: "pre_tanh_penalty=0"}
+  n_step_5: {config: "n_step=5"}
+  updates_per_frame_0.5: {updates_per_frame: 0.5}
+  sigma_0.3: {config: "sigma=0.3"}
+  sdpg_authors_init: {agents: [sdpg], config: {sdpg: "noise_mode=add"}}
+  sdpg_no_dqda_clipping: {agents: [sdpg], config: {sdpg: "dqda_clipping=none"}}
+  paper_preset: {preset: paper}

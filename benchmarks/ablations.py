@@ -1,0 +1,111 @@
+"""The recipe's ablation table: one default changed per row, both agents, the learning benchmark's protocol.
+
+  .venv/bin/python benchmarks/ablations.py --grid=benchmarks/ablation_grid.yaml --run   # trains the rows (resumable)
+  .venv/bin/python benchmarks/ablations.py --grid=benchmarks/ablation_grid.yaml         # writes the table only
+
+Each row is a ``launch/sweep.py`` sweep in ``<runs_dir>/<row>/`` (the same tasks, seeds, budget and evaluation as
+``benchmarks/learning_grid.yaml``, with the row's changes); the "recipe" row reads the learning benchmark's sweep.
+The table (``<table_dir>/ablations.csv`` and ``.md``): per row, task and agent, the mean +- std over seeds of the
+evaluation return at the budget and of the area under the curve up to it, with the change against the recipe.
+"""
+import os
+import subprocess
+import sys
+
+import numpy as np
+import yaml
+from absl import app, flags
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import learning  # noqa: E402  (the learning benchmark's readers)
+
+FLAGS = flags.FLAGS
+flags.DEFINE_string("grid", "benchmarks/ablation_grid.yaml", "The ablation grid (YAML).")
+flags.DEFINE_string("runs_dir", "runs/ablations", "Where the rows' sweeps go.")
+flags.DEFINE_string("recipe_dir", "runs/learning", "The learning benchmark's sweep: the recipe row.")
+flags.DEFINE_string("table_dir", "benchmarks/results/ablations", "Where the table goes.")
+flags.DEFINE_bool("run", False, "Train the rows first (each a resumable sweep), in the grid's order.")
+flags.DEFINE_list("rows", None, "Only these rows (default: all).")
+flags.DEFINE_integer("num_cpus", None, "CPUs of the local Ray for each row's sweep (default: all).")
+
+
+def sweep_command(grid: dict, name: str, row: dict) -> list[str]:
+  """The launch/sweep.py command line that trains row ``name``."""
+  command = [sys.executable, os.path.join(ROOT, "launch", "sweep.py"),
+             f"--sweep_dir={os.path.join(FLAGS.runs_dir, name)}", f"--tasks={','.join(grid['tasks'])}", f"--agents={','.join(row.get('agents', grid['agents']))}",
+             f"--seeds={','.join(str(s) for s in grid['seeds'])}", f"--num_steps={grid['num_steps']}",
+             "--eval_every=10000", "--eval_episodes=10", "--checkpoint_every=10000"]
+  for key in ("preset", "action_repeat", "updates_per_frame"):
+    if key in row:
+      command.append(f"--{key}={row[key]}")
+  if FLAGS.num_cpus:
+    command.append(f"--num_cpus={FLAGS.num_cpus}")
+  return command
+
+
+def row_config_flag(row: dict, agent: str):
+  config = row.get("config", "")
+  return config.get(agent, "") if isinstance(config, dict) else config
+
+
+def table(grid: dict, names: list[str]) -> list[dict]:
+  budget = int(grid["num_steps"])
+  recipe = learning.read_runs(FLAGS.recipe_dir) if os.path.isdir(FLAGS.recipe_dir) else []
+  recipe = [r for r in recipe if r["seed"] in grid["seeds"] and r["task"] in grid["tasks"]]
+  rows = []
+  for name in ["recipe"] + names:
+    runs = recipe if name == "recipe" else (learning.read_runs(os.path.join(FLAGS.runs_dir, name))
+                                            if os.path.isdir(os.path.join(FLAGS.runs_dir, name)) else [])
+    for task in grid["tasks"]:
+      for agent in grid["agents"]:
+        at = learning.runs_at(runs, task, agent, "neutral", budget)
+        auc = learning.runs_auc(runs, task, agent, "neutral", budget)
+        base = learning.runs_at(recipe, task, agent, "neutral", budget)
+        mean, std = learning.mean_std(at)
+        auc_mean, auc_std = learning.mean_std(auc)
+        rows.append({"row": name, "task": task, "agent": agent, "seeds": len(at), "return_mean": mean,
+                     "return_std": std, "auc_mean": auc_mean, "auc_std": auc_std,
+                     "change_vs_recipe": mean - learning.mean_std(base)[0] if len(at) and len(base) else float("nan")})
+  return rows
+
+
+def markdown(rows: list[dict], budget: int) -> str:
+  lines = [f"| row | task | agent | seeds | return at {budget // 1000}k | auc | change vs recipe |",
+           "|---|---|---|---|---|---|---|"]
+  for r in rows:
+    if r["seeds"] == 0:
+      lines.append(f"| {r['row']} | {r['task']} | {r['agent']} | 0 | - | - | - |")
+      continue
+    change = "" if np.isnan(r["change_vs_recipe"]) else f"{r['change_vs_recipe']:+.1f}"
+    lines.append(f"| {r['row']} | {r['task']} | {r['agent']} | {r['seeds']} | {r['return_mean']:.1f} ± "
+                 f"{r['return_std']:.1f} | {r['auc_mean']:.1f} ± {r['auc_std']:.1f} | {change} |")
+  return "\n".join(lines) + "\n"
+
+
+def main(argv):
+  del argv
+  with open(FLAGS.grid) as f:
+    grid = yaml.safe_load(f)
+  names = [n for n in grid["rows"] if FLAGS.rows is None or n in FLAGS.rows]
+  unknown = sorted(set(FLAGS.rows or []) - set(grid["rows"]))
+  if unknown:
+    raise app.UsageError(f"--rows: unknown rows {unknown}; the grid has {', '.join(grid['rows'])}")
+  if FLAGS.run:
+    for name in names:
+      row = grid["rows"][name]
+      for agent in row.get("agents", grid["agents"]):
+        command = sweep_command(grid, name, {**row, "agents": [agent]}) + [f"--config={row_config_flag(row, agent)}"]
+        print(" ".join(command), flush=True)
+        subprocess.run(command, check=True)
+  from sdpg_control.experiments import sweep
+  os.makedirs(FLAGS.table_dir, exist_ok=True)
+  rows = table(grid, names)
+  sweep.write_csv(os.path.join(FLAGS.table_dir, "ablations.csv"), rows)
+  text = markdown(rows, int(grid["num_steps"]))
+  sweep.atomic_write(os.path.join(FLAGS.table_dir, "ablations.md"), text)
+  print(text)
+
+
+if __name__ == "__main__":
+  app.run(main)
