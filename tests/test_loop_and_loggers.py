@@ -52,19 +52,22 @@ def test_evaluation_loop_adds_nothing_to_replay():
   assert len(buffer) == 5 and eval_actor.updates == 0
 
 
-def test_csv_logger_fixed_columns_and_append(tmp_path):
+def test_csv_logger_columns_append_and_widen(tmp_path):
   logger = loggers.CSVLogger(str(tmp_path), "train")
   logger.write({"step": 1, "loss": np.float32(0.5)})
   logger.write({"step": 2})
-  with pytest.raises(ValueError, match="not among the columns"):
-    logger.write({"step": 3, "surprise": 1.0})
   logger.close()
   again = loggers.CSVLogger(str(tmp_path), "train")  # a resumed run appends under the same header
   again.write({"step": 4, "loss": 0.25})
+  again.write({"step": 5, "surprise": 1.0})  # a new metric (a newer version resuming): the header widens once
+  again.write({"step": 6, "loss": 0.125, "surprise": 2.0})
   again.close()
+  lines = (tmp_path / "train.csv").read_text().splitlines()
+  assert lines[0] == "step,loss,surprise"
   rows = list(csv.DictReader(open(tmp_path / "train.csv")))
-  assert [r["step"] for r in rows] == ["1", "2", "4"]
-  assert rows[0]["loss"] == "0.5" and rows[1]["loss"] == "" and rows[2]["loss"] == "0.25"
+  assert [r["step"] for r in rows] == ["1", "2", "4", "5", "6"]
+  assert [r["loss"] for r in rows] == ["0.5", "", "0.25", "", "0.125"]
+  assert [r["surprise"] for r in rows] == ["", "", "", "1.0", "2.0"]
 
 
 def test_time_filter_and_dispatcher():
