@@ -5,8 +5,10 @@
 Three policies of the kind a learner finds (each actuator moves the mass at most 0.1 m/s, so the actions saturate):
 ``straight`` pushes right, (1, 0), through the whole band; ``diagonal`` pushes (1, 1), which crosses the band's
 upper corner; ``around`` pushes up, (u_x, 1), holding x back (u_x = 0 from x = -0.1) until the mass is above the
-band (y > 0.245), then right. Printed: mean and CVaR-0.1 of the undiscounted and the discounted (0.99) return from
-the start state, and risky events per episode.
+band (y > 0.245), then right. Printed: mean and CVaR-0.1 of the undiscounted and the discounted (0.995 per control
+step) return from the start state, and risky events per episode. The trade-off the task must offer: the fastest
+policy has the higher mean (episode and discounted, so a neutral agent prefers it), the way around the higher
+CVaR-0.1.
 """
 import json
 import os
@@ -19,7 +21,8 @@ from sdpg_control import envs
 
 FLAGS = flags.FLAGS
 flags.DEFINE_integer("episodes", 200, "Episodes per policy.")
-flags.DEFINE_float("discount", 0.99, "Discount of the discounted return.")
+flags.DEFINE_float("discount", 0.995, "Discount per control step of the discounted return (0.995: the recipe's 0.99 "
+                   "per agent step at action repeat 2).")
 flags.DEFINE_string("out", "", "Write the table as JSON here.")
 
 POLICIES = {

@@ -4,13 +4,15 @@ Each variant is a dm_control ``Task`` subclass whose penalty is drawn from the t
 environment seed, saved in checkpoints), and an event source (see ``events``) that counts the penalties it gave.
 Per-step rewards of the Control Suite lie in [0, 1]; the penalties below are sized against that.
 
-``point_mass_risky`` (after the risky navigation tasks of O-RAAC, Urpi et al. 2021):
+``point_mass_risky`` (after the risky navigation tasks of O-RAAC, Urpi et al. 2021, and CODAC's risky point mass):
   the point mass of ``point_mass_easy`` starts at (-0.25, 0) (jitter U(-0.02, 0.02) on each axis, at rest) and is
   rewarded for reaching the right side of the arena: ``r = clip((x + 0.25) / 0.5, 0, 1)`` (1 from x = 0.25; the wall
   is at 0.29). The band |x| <= 0.05, |y| <= 0.24 lies across the way: at every control step with the mass inside it,
-  the reward is replaced, with probability p = 0.01, by the penalty -50. The safe way goes through the gaps at
-  0.24 < |y| <= 0.29 along the walls, which costs time: each actuator moves the mass at most 0.1 m/s, so the mass
-  must hold back its x-motion until it has climbed 0.24 m. Episodes: 10 s (500 control steps of 0.02 s). Scripted
+  the reward is replaced, with probability p = 0.03, by the penalty -20 (p = 0.01 and -50 before: a critic saw a
+  handful of penalties in 20k frames; now the fastest scripted policy meets 0.7 per episode, and a neutral agent's
+  discounted objective still prefers it: ``benchmarks/results/risky_tasks_scripted.md``). The safe way goes
+  through the gaps at 0.24 < |y| <= 0.29 along the walls, which costs time: each actuator moves the mass at most
+  0.1 m/s, so the mass must hold back its x-motion until it has climbed 0.24 m. Episodes: 10 s (500 control steps of 0.02 s). Scripted
   policies (``benchmarks/risky_tasks_scripted.py``) show the trade-off: full speed diagonally (through the band's
   upper part) has the higher mean return, the way around the band the higher CVaR-0.1.
 
@@ -47,7 +49,7 @@ class RiskyPointMass(_Penalty, point_mass.PointMass):
   band_half_width = 0.05   # |x| <= 0.05
   band_half_height = 0.24  # |y| <= 0.24
 
-  def __init__(self, prob: float = 0.01, penalty: float = -50.0, random=None):
+  def __init__(self, prob: float = 0.03, penalty: float = -20.0, random=None):
     self.prob, self.penalty = float(prob), float(penalty)
     super().__init__(randomize_gains=False, random=random)
 
@@ -118,7 +120,7 @@ def _walker_run_risky(seed, task_kwargs):
 
 
 RISKY_TASKS = {
-    "point_mass_risky": (_point_mass_risky, "point mass crossing a penalty band (p=0.01, -50 per step) or going around it"),
+    "point_mass_risky": (_point_mass_risky, "point mass crossing a penalty band (p=0.03, -20 per step) or going around it"),
     "cheetah_run_risky": (_cheetah_run_risky, "cheetah_run; above 2 m/s the reward is -5 with p=0.05"),
     "walker_run_risky": (_walker_run_risky, "walker_run; above 2 m/s the reward is -5 with p=0.05"),
 }
