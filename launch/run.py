@@ -193,7 +193,12 @@ def main(argv):
     if lag > 0.1 * experiment_config.num_steps:
       print(f"warning: that lag is over a tenth of the run ({experiment_config.num_steps} frames): raise "
             "target_update_tau or --updates_per_frame", file=sys.stderr)
-  report = experiment.run()
+  from sdpg_control.experiments.run_experiment import DivergenceError
+  try:
+    report = experiment.run()
+  except DivergenceError as e:
+    print(f"error: {e}", file=sys.stderr)
+    sys.exit(3)
   print(risk.format_report(report))
   print(f"report: {os.path.join(workdir, 'eval_report.json')}; curve: {os.path.join(workdir, 'learning_curve.png')}")
 

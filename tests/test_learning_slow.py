@@ -1,7 +1,8 @@
 """Slow learning tests (``bash scripts/test.sh -m slow``): each agent must learn cartpole_balance.
 
-Both use networks of 256-256 and batch 128 (smaller than the defaults, to keep each test to minutes on 2 CPU cores),
-one update per step after 1,000 transitions, seed 0, a final deterministic evaluation of 5 episodes. A uniformly
+Both use the paper preset (these thresholds were measured with it, before the Control Suite recipe) with networks of
+256-256 and batch 128 (to keep each test to minutes on 2 CPU cores), no action repeat, one update per frame after
+1,000 transitions, seed 0, a final deterministic evaluation of 5 episodes. A uniformly
 random policy scores 353 on average and at most 421 in 10 episodes (seed 0): both thresholds are far above that.
 
 * D4PG (periodic target copies every 100 updates, Acme): 15,000 env steps, threshold 700.
@@ -11,16 +12,17 @@ random policy scores 353 on average and at most 421 in 10 episodes (seed 0): bot
   435 at 15k, so the difference is the target update, not the critic. Raw outputs and commands:
   benchmarks/results/cartpole_balance_single_seed/.
 """
+import dataclasses
+
 import pytest
 
 import agents
-from agents.d4pg import D4PGConfig
-from agents.sdpg import SDPGConfig
 from sdpg_control.experiments import Experiment, ExperimentConfig
 
+SMALLER = {"policy_hidden_sizes": (256, 256), "critic_hidden_sizes": (256, 256), "batch_size": 128}
 CASES = {
-    "sdpg": (SDPGConfig(policy_hidden_sizes=(256, 256), critic_hidden_sizes=(256, 256), batch_size=128), 30_000, 550.0),
-    "d4pg": (D4PGConfig(policy_hidden_sizes=(256, 256), critic_hidden_sizes=(256, 256), batch_size=128), 15_000, 700.0),
+    "sdpg": (dataclasses.replace(agents.PRESETS["sdpg"]["paper"], **SMALLER), 30_000, 550.0),
+    "d4pg": (dataclasses.replace(agents.PRESETS["d4pg"]["paper"], **SMALLER), 15_000, 700.0),
 }
 
 
@@ -29,7 +31,8 @@ CASES = {
 def test_agent_learns_cartpole_balance(agent, tmp_path):
   agent_config, num_steps, threshold = CASES[agent]
   config = ExperimentConfig(task="cartpole_balance", agent=agent, seed=0, num_steps=num_steps, eval_every=10_000,
-                            eval_episodes=5, min_replay_size=1000, checkpoint_every=100_000)
+                            eval_episodes=5, min_replay_size=1000, checkpoint_every=100_000, action_repeat=1,
+                            updates_per_frame=1.0)
   experiment = Experiment(config, agents.make_builder(agent, agent_config), str(tmp_path), progress=False)
   report = experiment.run()
   assert report["stats"]["mean"]["value"] >= threshold, report["stats"]["mean"]
