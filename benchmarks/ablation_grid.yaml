@@ -18,5 +18,7 @@ rows:
   updates_per_frame_0.5: {updates_per_frame: 0.5}
   sigma_0.3: {config: "sigma=0.3"}
   sdpg_authors_init: {agents: [sdpg], config: {sdpg: "noise_mode=add"}}
+  # not a default removed but a lead: on the one-step bandit SDPG's generator grew its tail only with a faster critic
+  sdpg_critic_lr_1e-3: {agents: [sdpg], config: {sdpg: "critic_learning_rate=1e-3"}}
   sdpg_no_dqda_clipping: {agents: [sdpg], config: {sdpg: "dqda_clipping=none"}}
   paper_preset: {preset: paper}
