@@ -99,19 +99,20 @@ class Choice(Rule):
 
 @dataclasses.dataclass(frozen=True)
 class Sizes(Rule):
-  """Layer sizes: a tuple of ints >= 1, between ``min_len`` and ``max_len`` of them."""
+  """Layer sizes: a tuple of ints in [1, ``max_size``], between ``min_len`` and ``max_len`` of them."""
   min_len: int = 1
   max_len: _Optional[int] = None
+  max_size: int = 65_536
 
   def accepts(self, value):
-    if not isinstance(value, tuple) or not all(_is_int(v) and v >= 1 for v in value):
+    if not isinstance(value, tuple) or not all(_is_int(v) and 1 <= v <= self.max_size for v in value):
       return False
     return len(value) >= self.min_len and (self.max_len is None or len(value) <= self.max_len)
 
   def describe(self):
     count = (f"exactly {self.min_len}" if self.max_len == self.min_len else
              f"{self.min_len} or more" if self.max_len is None else f"{self.min_len} to {self.max_len}")
-    return f"a tuple of {count} layer sizes, each an int >= 1"
+    return f"a tuple of {count} layer sizes, each an int from 1 to {self.max_size}"
 
 
 @dataclasses.dataclass(frozen=True)

@@ -38,7 +38,7 @@ def bad_values(rule):
   if isinstance(rule, Choice):
     return ["no-such-choice"]
   if isinstance(rule, Sizes):
-    out = [(0,), (16, -1), [16, 16], ()]
+    out = [(0,), (16, -1), [16, 16], (), (rule.max_size + 1,)]
     if rule.max_len is not None:
       out.append((8,) * (rule.max_len + 1))
     return out

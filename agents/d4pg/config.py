@@ -16,7 +16,7 @@ class D4PGConfig(Validated):
   """Hidden layer sizes of the critic network on (o, a)."""
   network: str = setting("layernorm_mlp", Choice(NETWORK_KINDS))
   """Torso kind of both networks: "mlp" (ReLU, the paper) or "layernorm_mlp" (Acme's control-suite networks)."""
-  num_atoms: int = setting(51, Int(low=2))
+  num_atoms: int = setting(51, Int(low=2, high=10_001))
   """Atoms of the categorical return distribution (D4PG paper, Acme)."""
   vmin: float = setting(-150.0, Float())
   """Lowest atom of the support (Acme's control-suite value)."""
@@ -27,13 +27,13 @@ class D4PGConfig(Validated):
   """Adam learning rate of the policy."""
   critic_learning_rate: float = setting(3e-4, Float(low=0.0, high=1.0, low_open=True))
   """Adam learning rate of the critic."""
-  batch_size: int = setting(256, Int(low=1))
+  batch_size: int = setting(256, Int(low=1, high=65_536))
   """Transitions per update (Acme, SDPG paper)."""
   sigma: float = setting(0.2, Float(low=0.0))
   """Std of the Gaussian exploration noise on canonical actions."""
   discount: float = setting(0.99, Float(low=0.0, high=1.0))
   """Per-step (per agent step) discount gamma."""
-  n_step: int = setting(3, Int(low=1))
+  n_step: int = setting(3, Int(low=1, high=1000))
   """Steps of the n-step return."""
   target_update_period: int = setting(100, Int(low=1))
   """Hard copy of online to target parameters every this many updates (Acme); ignored when target_update_tau is set."""
@@ -45,7 +45,7 @@ class D4PGConfig(Validated):
   """|u| of the policy's pre-tanh output beyond which the saturation penalty acts (tanh(3) = 0.995)."""
   pre_tanh_penalty: float = setting(1.0, Float(low=0.0))
   """Weight of sum_a relu(|u| - pre_tanh_bound)^2 in the actor loss (sdpg_control.saturation); 0 disables."""
-  max_replay_size: int = setting(1_000_000, Int(low=1))
+  max_replay_size: int = setting(1_000_000, Int(low=1, high=20_000_000))
   """Replay capacity (Acme, SDPG paper)."""
   min_replay_size: int = setting(1000, Int(low=1))
   """Transitions stored before learning starts (Acme)."""

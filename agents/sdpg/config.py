@@ -20,9 +20,9 @@ class SDPGConfig(Validated):
   """The generator critic's two hidden layers: observation-only first layer, then (h1, a, noise) (authors' code)."""
   network: str = setting("layernorm_mlp", Choice(NETWORK_KINDS))
   """Policy torso kind: "mlp" (ReLU, the paper) or "layernorm_mlp" (Acme's)."""
-  num_samples: int = setting(51, Int(low=1))
+  num_samples: int = setting(51, Int(low=1, high=10_001))
   """n, the return samples generated per (o, a) for the loss and the actor (paper, Section 4)."""
-  noise_dim: int = setting(1, Int(low=1))
+  noise_dim: int = setting(1, Int(low=1, high=1024))
   """Dimension of each noise sample q ~ N(0, I) (authors' code: one scalar per sample)."""
   noise_layer: int = setting(2, Choice(NOISE_LAYERS))
   """Critic layer the noise enters: 2 (authors' code, with the action) or 1 (with the observation)."""
@@ -38,13 +38,13 @@ class SDPGConfig(Validated):
   """Adam learning rate alpha of the actor."""
   critic_learning_rate: float = setting(3e-4, Float(low=0.0, high=1.0, low_open=True))
   """Adam learning rate beta of the critic."""
-  batch_size: int = setting(256, Int(low=1))
+  batch_size: int = setting(256, Int(low=1, high=65_536))
   """M, transitions per update (paper)."""
   sigma: float = setting(0.2, Float(low=0.0))
   """Exploration constant delta: std of Gaussian noise on canonical actions."""
   discount: float = setting(0.99, Float(low=0.0, high=1.0))
   """Per-step (per agent step) discount gamma (authors' code)."""
-  n_step: int = setting(3, Int(low=1))
+  n_step: int = setting(3, Int(low=1, high=1000))
   """Steps of the n-step return."""
   target_update_tau: float = setting(0.005, Float(low=0.0, high=1.0, low_open=True))
   """Soft target update rate per learner step."""
@@ -57,7 +57,7 @@ class SDPGConfig(Validated):
   """Weight of sum_a relu(|u| - pre_tanh_bound)^2 in the actor loss (sdpg_control.saturation); 0 disables."""
   huber_threshold: float = setting(1.0, Float(low=0.0, low_open=True))
   """zeta of the quantile Huber loss (paper)."""
-  max_replay_size: int = setting(1_000_000, Int(low=1))
+  max_replay_size: int = setting(1_000_000, Int(low=1, high=20_000_000))
   """Replay capacity R (paper; 2e5 for its Pendulum and LunarLander)."""
   min_replay_size: int = setting(1000, Int(low=1))
   """Transitions stored before learning starts (ours, as Acme's D4PG)."""
