@@ -3,6 +3,7 @@ import os
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from sdpg_control import rendering
@@ -34,7 +35,7 @@ def test_a_task_renders_to_a_gif(tmp_path):
   assert result.returncode == 0, result.stderr[-2000:]
   with Image.open(path) as gif:
     assert gif.n_frames == 4 and gif.size == (64, 48)
-    assert len(set(gif.convert("RGB").getdata())) > 1  # a picture, not a blank frame
+    assert np.asarray(gif.convert("RGB")).std() > 0  # a picture, not a blank frame
 
 
 def test_an_unusable_backend_is_reported_as_not_working():
