@@ -5,6 +5,7 @@ from typing import Callable, Optional
 import jax
 import numpy as np
 
+from sdpg_control import core
 from sdpg_control.envs import events
 from sdpg_control.experiments.builder import ReturnDistribution
 
@@ -90,3 +91,36 @@ def critic_view(dist: ReturnDistribution, measure) -> np.ndarray:
   if dist.samples is not None:
     return np.asarray(measure.from_samples(dist.samples))
   return np.asarray(measure.from_categorical(dist.probs, dist.atoms))
+
+
+class EpisodeRecorder(core.Actor):
+  """Wraps an evaluation actor and records, per episode, its first observation [O], first action [A] and discounted
+  return ``sum_t discount**t r_{t+1}`` (the quantity the critic predicts at the start state)."""
+
+  def __init__(self, actor: core.Actor, discount: float):
+    self._actor, self._discount = actor, float(discount)
+    self.clear()
+
+  def clear(self) -> None:
+    self.first_observations, self.first_actions, self.discounted_returns = [], [], []
+    self._factor = 1.0
+
+  def select_action(self, observation):
+    action = self._actor.select_action(observation)
+    if len(self.first_actions) < len(self.first_observations):
+      self.first_actions.append(np.asarray(action))
+    return action
+
+  def observe_first(self, timestep) -> None:
+    self.first_observations.append(np.asarray(timestep.observation))
+    self.discounted_returns.append(0.0)
+    self._factor = 1.0
+    self._actor.observe_first(timestep)
+
+  def observe(self, action, next_timestep) -> None:
+    self.discounted_returns[-1] += self._factor * float(next_timestep.reward)
+    self._factor *= self._discount * float(next_timestep.discount)
+    self._actor.observe(action, next_timestep)
+
+  def update(self) -> None:
+    self._actor.update()

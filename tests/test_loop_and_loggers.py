@@ -103,3 +103,16 @@ def test_run_episodes_counts_saturated_action_components():
   episodes = evaluation.run_episodes(env, policy, None, num_episodes=2, discount=0.99, seed=0)
   assert episodes["saturated_fraction"] == pytest.approx(2 / 3)
   assert episodes["lengths"].tolist() == [4, 4]
+
+
+def test_episode_recorder_keeps_first_observation_action_and_discounted_return():
+  from sdpg_control import evaluation
+  # rewards 1, 2, 4 over a 3-step episode, discount 0.5: 1 + 0.5 * 2 + 0.25 * 4 = 3
+  env = fakes.FakeEnvironment(rewards=[1.0, 2.0, 4.0], episode_length=3)
+  recorder = evaluation.EpisodeRecorder(_Actor(), discount=0.5)
+  environment_loop.EnvironmentLoop(env, recorder, should_update=False).run(num_episodes=2)
+  assert recorder.discounted_returns == [3.0, 3.0]
+  assert len(recorder.first_observations) == 2 and len(recorder.first_actions) == 2
+  np.testing.assert_array_equal(recorder.first_observations[0], np.zeros(3, np.float32))  # observation of step 0
+  recorder.clear()
+  assert recorder.first_observations == [] and recorder.discounted_returns == []

@@ -129,6 +129,16 @@ def test_experiment_counts_frames_and_the_ratio_per_frame(tmp_path):
   # 400 frames = 200 inserts; updates per insert = 0.5 * 2 = 1; due after the 20-insert warm-up: 200 - 20 + 1 = 181
   assert exp.counter.get("inserts") == 200 and exp.counter.get("learner_steps") == 181
   assert json.load(open(tmp_path / "eval_report.json"))["env_steps"] == 400
+  # eval.csv: the critic's view at the evaluation episodes' start states beside Monte-Carlo; with the neutral
+  # measure the risk is the mean, on both sides.
+  import csv
+  rows = list(csv.DictReader(open(tmp_path / "eval.csv")))
+  for r in rows:
+    assert float(r["critic_risk_at_start"]) == pytest.approx(float(r["critic_mean_at_start"]), rel=1e-5)
+    assert float(r["monte_carlo_risk_at_start"]) == pytest.approx(float(r["monte_carlo_mean_at_start"]), rel=1e-5)
+    # cartpole_balance rewards lie in [0, 1] per frame, so a discounted return of 50 agent steps of 2 frames lies in
+    # [0, 2 * (1 - 0.99**50) / 0.01] = [0, 79.0]
+    assert 0.0 <= float(r["monte_carlo_mean_at_start"]) <= 79.0
 
 
 def test_old_run_folders_are_read_with_action_repeat_1_and_refused_otherwise():

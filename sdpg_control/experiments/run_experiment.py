@@ -11,7 +11,8 @@ import jax
 import numpy as np
 
 import risk
-from sdpg_control import actors, checkpointing, conditioning, core, counting, environment_loop, envs, loggers, specs
+from sdpg_control import (actors, checkpointing, conditioning, core, counting, environment_loop, envs, evaluation,
+                          loggers, specs)
 from sdpg_control.envs import state as env_state
 from sdpg_control.experiments.builder import AgentBuilder
 from sdpg_control.experiments.config import (RUN_FORMAT, ExperimentConfig, RunFormatError, target_lag_frames,
@@ -151,7 +152,8 @@ class Experiment:
     self.train_loop = environment_loop.EnvironmentLoop(self.env, self.learning_actor, self.counter,
                                                        label="train", frames_per_step=config.action_repeat)
     self.eval_counter = counting.Counter()
-    self.eval_loop = environment_loop.EnvironmentLoop(self.eval_env, self.eval_actor, self.eval_counter,
+    self.eval_recorder = evaluation.EpisodeRecorder(self.eval_actor, agent_config.discount)
+    self.eval_loop = environment_loop.EnvironmentLoop(self.eval_env, self.eval_recorder, self.eval_counter,
                                                       label="eval", should_update=False,
                                                       frames_per_step=config.action_repeat)
     self.progress = Progress(config.num_steps) if progress else None
@@ -252,6 +254,9 @@ class Experiment:
 
   # --- the run --------------------------------------------------------------------------------------------------
   def evaluate(self, num_episodes: int) -> dict:
+    """Deterministic episodes: their returns, and what the critic predicts at their start states (the actor's risk
+    measure and the mean of the discounted return) beside the Monte-Carlo values of the same episodes."""
+    self.eval_recorder.clear()
     results = self.eval_loop.run(num_episodes=num_episodes)
     returns = np.array([r["episode_return"] for r in results])
     row = {"env_steps": self.counter.get("train_steps"), "learner_steps": self.counter.get("learner_steps"),
@@ -260,7 +265,23 @@ class Experiment:
            "return_cvar_0.1": float(risk.RiskMeasure("cvar", 0.1).from_samples(returns))}
     if "risk_events" in results[0]:
       row["risk_events_mean"] = float(np.mean([r["risk_events"] for r in results]))
+    row.update(self._critic_at_start())
     return row, returns
+
+  def _critic_at_start(self) -> dict:
+    """The critic's mean and risk (the actor's measure; a range's at the evaluation level) at the evaluation
+    episodes' start states, and the Monte-Carlo mean and risk of their discounted returns."""
+    recorder = self.eval_recorder
+    measure = self.measure.measure(self.measure.high) if conditioning.is_conditioned(self.measure) else self.measure
+    critic_params = self.learner.get_variables(["critic"])[0]
+    dist = self.builder.return_distribution(self.spec, critic_params, np.stack(recorder.first_observations),
+                                            np.stack(recorder.first_actions), self.config.seed)
+    values, weights = evaluation.pooled_prediction(dist)
+    mc = np.asarray(recorder.discounted_returns)
+    return {"critic_mean_at_start": float(np.sum(values * weights) / np.sum(weights)),
+            "monte_carlo_mean_at_start": float(mc.mean()),
+            "critic_risk_at_start": float(np.mean(evaluation.critic_view(dist, measure))),
+            "monte_carlo_risk_at_start": float(measure.from_samples(mc))}
 
   def _evaluate(self, scheduled: bool) -> tuple[dict, np.ndarray]:
     """Runs and logs an evaluation; a scheduled one moves the schedule on. Returns its eval.csv row and returns."""
