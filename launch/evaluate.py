@@ -180,24 +180,14 @@ def main(argv):
 def _evaluate(env, builder, spec, policy_fn, policy_params, critic_params, discount, measures):
   """Deterministic episodes on ``env`` and the critic's view at their initial states: (episodes, critic dict,
   (pooled values, weights, distribution))."""
-  import numpy as np
   from sdpg_control import evaluation
   episodes = evaluation.run_episodes(env, policy_fn, policy_params, FLAGS.episodes, discount, FLAGS.seed)
   dist = builder.return_distribution(spec, critic_params, episodes["initial_observations"],
                                      episodes["initial_actions"], FLAGS.seed, FLAGS.critic_samples)
+  critic = evaluation.critic_report(dist, episodes["discounted_returns"], measures)
+  critic.update({"discount": discount, "atoms": None if dist.atoms is None else len(dist.atoms),
+                 "samples_per_state": FLAGS.critic_samples if dist.samples is not None else None})
   values, weights = evaluation.pooled_prediction(dist)
-  mc = episodes["discounted_returns"]
-  critic = {
-      "w1_predicted_vs_monte_carlo": evaluation.wasserstein1(values, weights, mc, np.ones_like(mc)),
-      "predicted_mean": float(np.sum(values * weights) / np.sum(weights)),
-      "monte_carlo_discounted_mean": float(mc.mean()),
-      "discount": discount,
-      "samples_per_state": FLAGS.critic_samples if dist.samples is not None else None,
-      "atoms": None if dist.atoms is None else len(dist.atoms),
-  }
-  for measure in measures:
-    critic[f"predicted_{measure}"] = float(np.mean(evaluation.critic_view(dist, measure)))
-    critic[f"monte_carlo_{measure}"] = float(measure.from_samples(mc))
   return episodes, critic, (values, weights, dist)
 
 

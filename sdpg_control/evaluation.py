@@ -93,6 +93,21 @@ def critic_view(dist: ReturnDistribution, measure) -> np.ndarray:
   return np.asarray(measure.from_categorical(dist.probs, dist.atoms))
 
 
+def critic_report(dist: ReturnDistribution, discounted_returns: np.ndarray, measures) -> dict:
+  """How the critic's predictions at the start states compare with the Monte-Carlo discounted returns [E] of the
+  episodes that followed: W1 of the pooled distributions, the predicted and the actual mean, and for each measure
+  its mean over states of the predicted distributions and its value on the Monte-Carlo returns."""
+  values, weights = pooled_prediction(dist)
+  mc = np.asarray(discounted_returns, np.float64)
+  report = {"w1_predicted_vs_monte_carlo": wasserstein1(values, weights, mc, np.ones_like(mc)),
+            "predicted_mean": float(np.sum(values * weights) / np.sum(weights)),
+            "monte_carlo_discounted_mean": float(mc.mean())}
+  for measure in measures:
+    report[f"predicted_{measure}"] = float(np.mean(critic_view(dist, measure)))
+    report[f"monte_carlo_{measure}"] = float(measure.from_samples(mc))
+  return report
+
+
 class EpisodeRecorder(core.Actor):
   """Wraps an evaluation actor and records, per episode, its first observation [O], first action [A] and discounted
   return ``sum_t discount**t r_{t+1}`` (the quantity the critic predicts at the start state)."""

@@ -151,6 +151,15 @@ class Relation:
   text: str
 
 
+def at_most(small: str, large: str) -> Relation:
+  """The relation ``small <= large`` between two fields (e.g. a replay's batch size and its warm-up)."""
+  return Relation((small, large), lambda c: getattr(c, small) <= getattr(c, large), f"{large} >= {small}")
+
+
+REPLAY_RELATIONS = (at_most("batch_size", "min_replay_size"), at_most("min_replay_size", "max_replay_size"))
+"""What every agent's replay fields must satisfy: a warm-up of at least one batch, within the capacity."""
+
+
 def setting(default, rule: Rule, **field_kwargs):
   """A dataclass field with a default and the rule of the values it accepts."""
   if not isinstance(rule, Rule):

@@ -3,7 +3,8 @@ import dataclasses
 from typing import ClassVar, Optional
 
 from sdpg_control.networks import NETWORK_KINDS
-from sdpg_control.validation import Choice, Float, Int, Optional as Maybe, Relation, Sizes, Validated, setting
+from sdpg_control.validation import (REPLAY_RELATIONS, Choice, Float, Int, Optional as Maybe, Relation, Sizes,
+                                     Validated, setting)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,13 +53,8 @@ class D4PGConfig(Validated):
   clipped_support_warning: float = setting(0.05, Float(low=0.0, high=1.0))
   """Warn when the mean fraction of target mass clipped at the support's ends stays above this."""
 
-  RELATIONS: ClassVar[tuple] = (
-      Relation(("vmin", "vmax"), lambda c: c.vmin < c.vmax, "vmin < vmax"),
-      Relation(("batch_size", "min_replay_size"), lambda c: c.min_replay_size >= c.batch_size,
-               "min_replay_size >= batch_size"),
-      Relation(("min_replay_size", "max_replay_size"), lambda c: c.max_replay_size >= c.min_replay_size,
-               "max_replay_size >= min_replay_size"),
-  )
+  RELATIONS: ClassVar[tuple] = (Relation(("vmin", "vmax"), lambda c: c.vmin < c.vmax, "vmin < vmax"),
+                                 *REPLAY_RELATIONS)
 
 
 PRESETS = {

@@ -3,7 +3,7 @@ import dataclasses
 from typing import ClassVar, Optional
 
 from sdpg_control.networks import NETWORK_KINDS
-from sdpg_control.validation import Choice, Float, Int, Optional as Maybe, Relation, Sizes, Validated, setting
+from sdpg_control.validation import REPLAY_RELATIONS, Choice, Float, Int, Optional as Maybe, Sizes, Validated, setting
 
 NOISE_LAYERS = (1, 2)
 NOISE_MODES = ("add", "concat")
@@ -62,12 +62,7 @@ class SDPGConfig(Validated):
   min_replay_size: int = setting(1000, Int(low=1))
   """Transitions stored before learning starts (ours, as Acme's D4PG)."""
 
-  RELATIONS: ClassVar[tuple] = (
-      Relation(("batch_size", "min_replay_size"), lambda c: c.min_replay_size >= c.batch_size,
-               "min_replay_size >= batch_size"),
-      Relation(("min_replay_size", "max_replay_size"), lambda c: c.max_replay_size >= c.min_replay_size,
-               "max_replay_size >= min_replay_size"),
-  )
+  RELATIONS: ClassVar[tuple] = REPLAY_RELATIONS
 
 
 PRESETS = {

@@ -276,12 +276,11 @@ class Experiment:
     critic_params = self.learner.get_variables(["critic"])[0]
     dist = self.builder.return_distribution(self.spec, critic_params, np.stack(recorder.first_observations),
                                             np.stack(recorder.first_actions), self.config.seed)
-    values, weights = evaluation.pooled_prediction(dist)
-    mc = np.asarray(recorder.discounted_returns)
-    return {"critic_mean_at_start": float(np.sum(values * weights) / np.sum(weights)),
-            "monte_carlo_mean_at_start": float(mc.mean()),
-            "critic_risk_at_start": float(np.mean(evaluation.critic_view(dist, measure))),
-            "monte_carlo_risk_at_start": float(measure.from_samples(mc))}
+    report = evaluation.critic_report(dist, recorder.discounted_returns, [measure])
+    return {"critic_mean_at_start": report["predicted_mean"],
+            "monte_carlo_mean_at_start": report["monte_carlo_discounted_mean"],
+            "critic_risk_at_start": report[f"predicted_{measure}"],
+            "monte_carlo_risk_at_start": report[f"monte_carlo_{measure}"]}
 
   def _evaluate(self, scheduled: bool) -> tuple[dict, np.ndarray]:
     """Runs and logs an evaluation; a scheduled one moves the schedule on. Returns its eval.csv row and returns."""
