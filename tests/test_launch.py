@@ -57,6 +57,9 @@ def test_run_smoke_and_evaluate(agent, tmp_path):
   assert "predicted_wang-0.5" in report["critic"] and report["num_episodes"] == 3
   assert 0.0 <= report["policy"]["saturated_action_fraction"] <= 1.0
   assert (out / "returns_histogram.png").exists() and (out / "critic_vs_monte_carlo.png").exists()
+  result = run("evaluate.py", f"--workdir={workdir}", "--risk_levels=0.1", f"--out={tmp_path / 'levels'}", cwd=tmp_path)
+  assert result.returncode == 2 and "needs a run trained with a risk range" in result.stderr
+  assert not (tmp_path / "levels").exists()
   if agent == "d4pg":  # --video on this headless machine: a renderer chosen automatically, or the fixing command
     result = run("evaluate.py", f"--workdir={workdir}", "--episodes=1", "--video", f"--out={tmp_path / 'video'}",
                  cwd=tmp_path, gl=None)
