@@ -388,7 +388,7 @@ def plot_learning_curve(eval_csv: str, out_png: str, title: str = "") -> None:
   fig, ax = plt.subplots(figsize=(6, 4))
   ax.plot(steps, [float(r["return_mean"]) for r in rows], marker="o", label="mean")
   ax.plot(steps, [float(r["return_cvar_0.1"]) for r in rows], linestyle="--", label="CVaR 0.1")
-  ax.set_xlabel("environment steps")
+  ax.set_xlabel("frames (raw simulator steps)")
   ax.set_ylabel("evaluation return")
   ax.set_title(title)
   ax.legend()

@@ -203,7 +203,7 @@ def plot_curves(groups: dict, out_png: str) -> None:
 def label_return_panel(ax, title: str) -> None:
   """Title, axis labels and legend of an evaluation-return-against-env-steps panel."""
   ax.set_title(title)
-  ax.set_xlabel("environment steps")
+  ax.set_xlabel("frames (raw simulator steps)")
   ax.set_ylabel("evaluation return")
   ax.legend(fontsize=8)
 
