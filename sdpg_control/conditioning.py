@@ -73,8 +73,8 @@ class LevelObservation(wrappers.Wrapper):
   def __init__(self, environment: dm_env.Environment, measure: RiskRange, seed: int = 0,
                level: Optional[float] = None):
     super().__init__(environment)
-    if level is not None and not measure.contains(level):
-      measure.measure(level)  # raises, naming the range
+    if level is not None:
+      measure.measure(level)  # a level outside the range raises, naming the range
     self._measure, self._fixed = measure, level
     self.random = np.random.RandomState(seed)
     self.level = level

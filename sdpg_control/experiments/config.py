@@ -64,8 +64,9 @@ class ExperimentConfig(Validated):
 
 
 PRESETS = {
-    # The Control Suite recipe (action repeat 2, 1 update per frame), agents/*/README.md.
-    "control": {"action_repeat": 2, "updates_per_frame": 1.0},
+    # The Control Suite recipe: ExperimentConfig's own defaults (action repeat 2, 1 update per frame).
+    "control": {f.name: f.default for f in dataclasses.fields(ExperimentConfig)
+                if f.name in ("action_repeat", "updates_per_frame")},
     # The SDPG paper's Algorithm 1: no action repeat, one update per environment step.
     "paper": {"action_repeat": 1, "updates_per_frame": 1.0},
 }

@@ -123,10 +123,12 @@ class Experiment:
     self.env = envs.make_environment(config.task, seed, config.action_repeat, config.time_limit)
     self.eval_env = envs.make_environment(config.task, seed + 10_000, config.action_repeat, config.time_limit)
     sample_levels = lambda batch: batch
+    self.eval_measure = self.measure  # what evaluations report the critic's view under
     if conditioning.is_conditioned(self.measure):
       # One actor for every level of the range: training episodes draw a level each, evaluation holds the range's
       # upper end (its least risk-averse level), and every replay batch is relabelled with fresh levels.
       self.env = conditioning.LevelObservation(self.env, self.measure, seed=seed + 20_000)
+      self.eval_measure = self.measure.measure(self.measure.high)
       self.eval_env = conditioning.LevelObservation(self.eval_env, self.measure, level=self.measure.high)
       self._level_rng = np.random.default_rng(seed + 30_000)
       sample_levels = lambda batch: conditioning.relabel(batch, self.measure, self._level_rng)
@@ -271,8 +273,7 @@ class Experiment:
   def _critic_at_start(self) -> dict:
     """The critic's mean and risk (the actor's measure; a range's at the evaluation level) at the evaluation
     episodes' start states, and the Monte-Carlo mean and risk of their discounted returns."""
-    recorder = self.eval_recorder
-    measure = self.measure.measure(self.measure.high) if conditioning.is_conditioned(self.measure) else self.measure
+    recorder, measure = self.eval_recorder, self.eval_measure
     critic_params = self.learner.get_variables(["critic"])[0]
     dist = self.builder.return_distribution(self.spec, critic_params, np.stack(recorder.first_observations),
                                             np.stack(recorder.first_actions), self.config.seed)
