@@ -1,15 +1,17 @@
-"""End-to-end training speed on walker_walk: env steps/s of the single-process driver, with the time split into
-environment, acting, learner updates and everything else.
+"""End-to-end training speed on walker_walk: env steps/s (frames/s) of the single-process driver, with the time split
+into environment, acting, learner updates and everything else.
 
   python benchmarks/loop_speed.py --out=benchmarks/results/loop_speed.json
+  python benchmarks/loop_speed.py --preset=control --updates_per_frame=1 --updates_per_call=1,auto
 
-Both agents at the paper preset (400-300, batch 256, 51 samples / atoms; no action repeat, so env steps are
-frames), at 1 update per env step (the paper's
-Algorithm 1, this toolkit's default) and at Acme's default replay ratio (samples_per_insert = 32, i.e. 32 / 256 =
-0.125 updates per env step). Each measurement warms up for ``--warmup`` env steps (learning starts at 1000, and the
-first update compiles), then times ``--steps`` more env steps of ``Experiment.run`` (no evaluation, no checkpoint in
-the window). "acting" includes the n-step adder; "other" is the wall time not spent in the environment, acting or
-updates: the loop itself, the episode logging, the rate limiter, the progress bookkeeping.
+``--preset=paper`` (the default): 400-300, batch 256, 51 samples / atoms, no action repeat; ``--preset=control``:
+the recipe (256-256 LayerNorm, action repeat 2). At each replay ratio (updates per frame; 0.125 is Acme's
+samples_per_insert = 32 at batch 256 and no repeat) and each K (``--updates_per_call``: updates per jitted call;
+auto = the updates due at each update time, 2 at the recipe). Each measurement warms up for ``--warmup`` frames
+(learning starts at 1000 transitions, and the first updates compile), then times ``--steps`` more frames of
+``Experiment.run`` (no evaluation, no checkpoint in the window). "acting" includes the n-step adder; "other" is
+the wall time not spent in the environment, acting or updates: the loop itself, the episode logging, the rate
+limiter, the progress bookkeeping.
 """
 import csv
 import dataclasses
@@ -23,21 +25,28 @@ from absl import app, flags
 
 FLAGS = flags.FLAGS
 flags.DEFINE_list("agents", ["sdpg", "d4pg"], "Agents.")
-flags.DEFINE_list("updates_per_step", ["1.0", "0.125"], "Replay ratios (updates per env step).")
+flags.DEFINE_list("updates_per_frame", ["1.0", "0.125"], "Replay ratios (updates per frame).")
+flags.DEFINE_enum("preset", "paper", ["paper", "control"], "The agents' and the experiment's preset: paper (400-300, "
+                  "no action repeat) or control (the recipe: 256-256 LayerNorm, action repeat 2).")
+flags.DEFINE_list("updates_per_call", ["auto"], "K values to measure (auto: the updates due at each update time).")
+flags.DEFINE_integer("update_period", 1, "P: the due updates run every P agent steps (1: after every step).")
 flags.DEFINE_integer("warmup", 2000, "Env steps before the timed window (learning starts at 1000).")
 flags.DEFINE_integer("steps", 2000, "Env steps in the timed window (whole 1000-step episodes).")
 flags.DEFINE_string("task", "walker_walk", "Task.")
 flags.DEFINE_string("out", "", "Write the results as JSON here.")
 
 
-def measure(agent: str, updates_per_step: float) -> dict:
+def measure(agent: str, updates_per_frame: float, updates_per_call) -> dict:
   import agents
   from sdpg_control.experiments import Experiment, ExperimentConfig
+  from sdpg_control.experiments.config import PRESETS
   config = ExperimentConfig(task=FLAGS.task, agent=agent, seed=0, num_steps=FLAGS.warmup, eval_every=10 ** 9,
-                            eval_episodes=1, updates_per_frame=updates_per_step, action_repeat=1,
-                            checkpoint_every=10 ** 9, learner_log_every=10 ** 9)
+                            eval_episodes=1, updates_per_frame=updates_per_frame,
+                            action_repeat=PRESETS[FLAGS.preset]["action_repeat"], checkpoint_every=10 ** 9,
+                            learner_log_every=10 ** 9, updates_per_call=updates_per_call,
+                            update_period=FLAGS.update_period)
   with tempfile.TemporaryDirectory() as workdir:
-    builder = agents.make_builder(agent, agents.PRESETS[agent]["paper"])
+    builder = agents.make_builder(agent, agents.PRESETS[agent][FLAGS.preset])
     experiment = Experiment(config, builder, workdir, progress=False)
     experiment._evaluate = lambda scheduled: ({}, None)  # no evaluation episodes in a throughput run
     experiment._finish = lambda: {}                # nor the final evaluation and checkpoint
@@ -52,7 +61,9 @@ def measure(agent: str, updates_per_step: float) -> dict:
   split = {key: sum(float(r[f"{key}_seconds"]) for r in rows) for key in ("env", "actor", "update")}
   steps = sum(int(r["episode_length"]) for r in rows)
   other = wall - sum(split.values())
-  return {"agent": agent, "updates_per_step": updates_per_step, "env_steps": steps,
+  return {"agent": agent, "preset": FLAGS.preset, "updates_per_frame": updates_per_frame,
+          "updates_per_call": config.resolved_updates_per_call, "update_period": FLAGS.update_period,
+          "env_steps": steps,
           "updates": experiment.counter.get("learner_steps"), "wall_seconds": wall,
           "env_steps_per_second": steps / wall, "env_seconds": split["env"], "acting_seconds": split["actor"],
           "update_seconds": split["update"], "other_seconds": other, "other_fraction": other / wall}
@@ -62,14 +73,16 @@ def main(argv):
   del argv
   import jax
   results = []
-  for ratio in FLAGS.updates_per_step:
-    for agent in FLAGS.agents:
-      r = measure(agent, float(ratio))
-      results.append(r)
-      print(f"{agent} at {float(ratio):g} updates/step: {r['env_steps_per_second']:.1f} env steps/s; "
-            f"env {r['env_seconds']:.1f} s, acting {r['acting_seconds']:.1f} s, updates {r['update_seconds']:.1f} s, "
-            f"other {r['other_seconds']:.2f} s ({100 * r['other_fraction']:.1f}%) of {r['wall_seconds']:.1f} s",
-            flush=True)
+  for ratio in FLAGS.updates_per_frame:
+    for k in FLAGS.updates_per_call:
+      for agent in FLAGS.agents:
+        r = measure(agent, float(ratio), None if k == "auto" else int(k))
+        results.append(r)
+        print(f"{agent} ({FLAGS.preset}) at {float(ratio):g} updates/frame, K {r['updates_per_call']}, P "
+              f"{FLAGS.update_period}: {r['env_steps_per_second']:.1f} env steps/s; "
+              f"env {r['env_seconds']:.1f} s, acting {r['acting_seconds']:.1f} s, updates "
+              f"{r['update_seconds']:.1f} s, other {r['other_seconds']:.2f} s ({100 * r['other_fraction']:.1f}%) of "
+              f"{r['wall_seconds']:.1f} s", flush=True)
   if FLAGS.out:
     with open(FLAGS.out, "w") as f:
       json.dump({"results": results, "task": FLAGS.task, "warmup": FLAGS.warmup, "steps": FLAGS.steps,

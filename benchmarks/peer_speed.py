@@ -2,13 +2,16 @@
 
   bash benchmarks/peer_setup.sh          # the peer in .peer-venv/ (git-ignored)
   .venv/bin/python benchmarks/peer_speed.py --rounds=3 --out=benchmarks/results/peer_speed.json
+  .venv/bin/python benchmarks/peer_speed.py --setting=recipe --agents=sbx_td3,sdpg,d4pg --out=benchmarks/results/peer_speed_recipe.json
 
 Each round runs, one after the other in alternating order (even rounds forward, odd rounds reversed), SBX TD3,
-SBX DDPG (``benchmarks/peer_speed_sbx.py`` in the peer's environment) and our SDPG and D4PG
-(``benchmarks/loop_speed.py`` at the paper preset: 400-300, batch 256, 1 update per env step, learning after 1000,
-no action repeat) on the same task, each a fresh process timing ``--steps`` env steps after ``--warmup``. Written:
-the JSON (every measurement) and a Markdown table beside it (median and range over rounds of each agent's env
-steps/s and of each ratio ours / peer). Run it on a quiet machine: nothing else may run meanwhile.
+SBX DDPG (``benchmarks/peer_speed_sbx.py`` in the peer's environment) and our agents (``benchmarks/loop_speed.py``)
+on the same task, widths, batch, replay ratio (1 update per frame) and warm-up (learning after 1000 transitions),
+each a fresh process timing ``--steps`` frames after ``--warmup``. ``--setting=paper``: 400-300, no action repeat
+(our paper preset); ``recipe``: 256-256, action repeat 2 (our control preset; SBX with the same widths, repeat and
+2 gradient steps per agent step). Written: the JSON (every measurement) and a Markdown table beside it (median and
+range over rounds of each agent's frames/s and of each ratio ours / peer). Run it on a quiet machine: nothing else
+may run meanwhile.
 """
 import json
 import os
@@ -28,22 +31,31 @@ flags.DEFINE_integer("steps", 2000, "Timed env steps.")
 flags.DEFINE_string("task", "walker_walk", "Task.")
 flags.DEFINE_string("peer_python", os.path.join(ROOT, ".peer-venv", "bin", "python"), "The peer's interpreter.")
 flags.DEFINE_string("out", "benchmarks/results/peer_speed.json", "JSON output (a .md table is written beside it).")
+flags.DEFINE_enum("setting", "paper", ["paper", "recipe"], "paper: 400-300, no action repeat (our paper preset); "
+                  "recipe: 256-256, action repeat 2 (our control preset, SBX with the same widths and repeat).")
+flags.DEFINE_list("agents", ["sbx_td3", "sbx_ddpg", "sdpg", "d4pg", "sdpg_p2", "d4pg_p2"], "What to measure.")
 
-AGENTS = ("sbx_td3", "sbx_ddpg", "sdpg", "d4pg")
+# Ours: agent -> extra loop_speed flags. Plain: the defaults (the updates due at each update time in one jitted call:
+# 2 at the recipe, 1 at the paper preset). "_k1": one call per update (before fused updates). "_p2": the due updates
+# every 2 agent steps, 2 per call (SB3's train_freq=2, gradient_steps=2; a schedule change, same replay ratio).
+OURS = {"sdpg": [], "d4pg": [], "sdpg_k1": ["--updates_per_call=1"], "d4pg_k1": ["--updates_per_call=1"],
+        "sdpg_p2": ["--update_period=2"], "d4pg_p2": ["--update_period=2"]}
 
 
 def measure(agent: str) -> float:
   """Env steps/s of one fresh run of ``agent``."""
   if agent.startswith("sbx_"):
     command = [FLAGS.peer_python, os.path.join(ROOT, "benchmarks", "peer_speed_sbx.py"), f"--algo={agent[4:]}",
-               f"--task={FLAGS.task}", f"--warmup={FLAGS.warmup}", f"--steps={FLAGS.steps}"]
+               f"--task={FLAGS.task}", f"--warmup={FLAGS.warmup}", f"--steps={FLAGS.steps}",
+               f"--setting={FLAGS.setting}"]
     result = subprocess.run(command, capture_output=True, text=True, check=True)
     return float(json.loads(result.stdout.strip().splitlines()[-1])["env_steps_per_second"])
   with tempfile.TemporaryDirectory() as tmp:
     out = os.path.join(tmp, "loop.json")
-    command = [sys.executable, os.path.join(ROOT, "benchmarks", "loop_speed.py"), f"--agents={agent}",
-               "--updates_per_step=1.0", f"--warmup={FLAGS.warmup}", f"--steps={FLAGS.steps}", f"--task={FLAGS.task}",
-               f"--out={out}"]
+    preset = "paper" if FLAGS.setting == "paper" else "control"
+    command = [sys.executable, os.path.join(ROOT, "benchmarks", "loop_speed.py"), f"--agents={agent.split('_')[0]}",
+               "--updates_per_frame=1.0", f"--warmup={FLAGS.warmup}", f"--steps={FLAGS.steps}", f"--task={FLAGS.task}",
+               f"--preset={preset}", f"--out={out}"] + OURS[agent]
     subprocess.run(command, capture_output=True, text=True, check=True)
     with open(out) as f:
       return float(json.load(f)["results"][0]["env_steps_per_second"])
@@ -55,12 +67,12 @@ def summary(measurements: list[dict]) -> dict:
   for m in measurements:
     by_round.setdefault(m["round"], {})[m["agent"]] = m["env_steps_per_second"]
   out = {}
-  for agent in AGENTS:
+  for agent in FLAGS.agents:
     values = [r[agent] for r in by_round.values() if agent in r]
     if values:
       out[agent] = {"median": float(np.median(values)), "min": float(min(values)), "max": float(max(values))}
-  for ours in ("sdpg", "d4pg"):
-    for peer in ("sbx_td3", "sbx_ddpg"):
+  for ours in [a for a in FLAGS.agents if a in OURS]:
+    for peer in [a for a in FLAGS.agents if a.startswith("sbx_")]:
       ratios = [r[ours] / r[peer] for r in by_round.values() if ours in r and peer in r]
       if ratios:
         out[f"{ours}/{peer}"] = {"median": float(np.median(ratios)), "min": float(min(ratios)),
@@ -83,13 +95,13 @@ def main(argv):
     raise app.UsageError(f"no peer at {FLAGS.peer_python}: run bash benchmarks/peer_setup.sh first")
   measurements = []
   for k in range(FLAGS.rounds):
-    order = AGENTS if k % 2 == 0 else tuple(reversed(AGENTS))
+    order = FLAGS.agents if k % 2 == 0 else list(reversed(FLAGS.agents))
     for agent in order:
       speed = measure(agent)
       measurements.append({"round": k, "agent": agent, "env_steps_per_second": speed})
       print(f"round {k}: {agent} {speed:.1f} env steps/s", flush=True)
   table = summary(measurements)
-  result = {"task": FLAGS.task, "warmup": FLAGS.warmup, "steps": FLAGS.steps, "rounds": FLAGS.rounds,
+  result = {"task": FLAGS.task, "setting": FLAGS.setting, "warmup": FLAGS.warmup, "steps": FLAGS.steps, "rounds": FLAGS.rounds,
             "date": time.strftime("%Y-%m-%d"), "measurements": measurements, "summary": table}
   sweep.atomic_write(FLAGS.out, json.dumps(result, indent=2))
   sweep.atomic_write(os.path.splitext(FLAGS.out)[0] + ".md", markdown(table))

@@ -2,9 +2,11 @@
 
   .peer-venv/bin/python benchmarks/peer_speed_sbx.py --algo=td3 --warmup=2000 --steps=2000
 
-400-300 networks, batch 256, 1 update per env step (train_freq 1, gradient_steps 1), learning after 1000 steps, no
-action repeat, Gaussian exploration 0.1: the same widths, batch, replay ratio and warm-up as our paper preset in
-benchmarks/loop_speed.py. Prints one JSON line: env steps/s over the ``--steps`` after ``--warmup``.
+Default (``--setting=paper``): 400-300 networks, batch 256, 1 update per env step (train_freq 1, gradient_steps 1),
+learning after 1000 transitions, no action repeat, Gaussian exploration 0.1: the same widths, batch, replay ratio and
+warm-up as our paper preset in benchmarks/loop_speed.py. ``--setting=recipe``: 256-256 networks, action repeat 2
+(a wrapper that holds each action 2 frames and sums the rewards), 2 gradient steps per agent step (1 per frame): our
+recipe's. Prints one JSON line: frames (env steps) per second over the ``--steps`` frames after ``--warmup``.
 """
 import argparse
 import json
@@ -18,34 +20,55 @@ import numpy as np  # noqa: E402
 import shimmy  # noqa: E402,F401  (registers the dm_control/* environments)
 
 
+class ActionRepeat(gym.Wrapper):
+  """Holds each action for ``repeat`` frames and sums their rewards (our environments' action repeat)."""
+
+  def __init__(self, env, repeat):
+    super().__init__(env)
+    self._repeat = repeat
+
+  def step(self, action):
+    total = 0.0
+    for _ in range(self._repeat):
+      observation, reward, terminated, truncated, info = self.env.step(action)
+      total += reward
+      if terminated or truncated:
+        break
+    return observation, total, terminated, truncated, info
+
+
 def main():
   parser = argparse.ArgumentParser()
   parser.add_argument("--algo", choices=["td3", "ddpg"], default="td3")
   parser.add_argument("--task", default="walker_walk")
   parser.add_argument("--warmup", type=int, default=2000)
   parser.add_argument("--steps", type=int, default=2000)
+  parser.add_argument("--setting", choices=["paper", "recipe"], default="paper")
   args = parser.parse_args()
+  repeat, widths = (1, [400, 300]) if args.setting == "paper" else (2, [256, 256])
   import sbx
   from stable_baselines3.common.callbacks import BaseCallback
   from stable_baselines3.common.noise import NormalActionNoise
   domain, name = args.task.split("_", 1)
   env = gym.wrappers.FlattenObservation(gym.make(f"dm_control/{domain}-{name}-v0"))
+  if repeat > 1:
+    env = ActionRepeat(env, repeat)
   dim = env.action_space.shape[0]
   algo = sbx.TD3 if args.algo == "td3" else sbx.DDPG
   model = algo("MlpPolicy", env, seed=0, verbose=0, learning_rate=1e-3, batch_size=256, learning_starts=1000,
-               train_freq=1, gradient_steps=1, policy_kwargs={"net_arch": [400, 300]},
+               train_freq=1, gradient_steps=repeat, policy_kwargs={"net_arch": widths},
                action_noise=NormalActionNoise(np.zeros(dim), 0.1 * np.ones(dim)))
   marks = {}
 
   class Clock(BaseCallback):
     def _on_step(self):
-      if self.num_timesteps == args.warmup:
+      if self.num_timesteps * repeat == args.warmup:
         marks["start"] = time.perf_counter()
       return True
 
-  model.learn(total_timesteps=args.warmup + args.steps, callback=Clock(), progress_bar=False)
+  model.learn(total_timesteps=(args.warmup + args.steps) // repeat, callback=Clock(), progress_bar=False)
   seconds = time.perf_counter() - marks["start"]
-  print(json.dumps({"agent": f"sbx_{args.algo}", "env_steps": args.steps, "seconds": seconds,
+  print(json.dumps({"agent": f"sbx_{args.algo}", "setting": args.setting, "env_steps": args.steps, "seconds": seconds,
                     "env_steps_per_second": args.steps / seconds, "sbx": sbx.__version__}))
 
 

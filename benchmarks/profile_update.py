@@ -2,8 +2,8 @@
 
   python benchmarks/profile_update.py --agent=sdpg --updates=20 --top=30
 
-Compiles the agent's default update (widths 400/300, batch 256, walker_walk's spec, random batches, risk neutral, as
-``learner_speed.py``), records ``--updates`` updates with ``jax.profiler`` and sums each op's time per update. Each
+Compiles the agent's update at ``--preset`` (paper: widths 400/300; control: the recipe's 256-256; batch 256,
+walker_walk's spec, random batches, risk neutral, as ``learner_speed.py``), records ``--updates`` updates with ``jax.profiler`` and sums each op's time per update. Each
 op is named with the source operation XLA recorded for it (its ``op_name`` in the optimised HLO, dumped beside the
 trace). Ops of a ``while`` loop (the SDPG head's chunks) appear both as the loop and as its body's ops. Times are
 summed over threads, so their total exceeds the wall time on more than one core.
@@ -30,12 +30,13 @@ from agents.d4pg import D4PGBuilder  # noqa: E402
 from agents.sdpg import SDPGBuilder  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from learner_speed import paper_config, random_batch, walker_spec  # noqa: E402
+from learner_speed import random_batch, walker_spec  # noqa: E402
 
 FLAGS = flags.FLAGS
 flags.DEFINE_enum("agent", "sdpg", ["sdpg", "d4pg"], "Agent whose update is profiled.")
 flags.DEFINE_integer("top", 25, "Ops to print, by time.")
 flags.DEFINE_integer("batch_size", 256, "Batch size.")
+flags.DEFINE_enum("preset", "paper", ["paper", "control"], "The agent's preset (paper: 400-300; control: the recipe).")
 # --updates (profiled updates after a warm-up) is learner_speed's flag, defined when it is imported.
 
 _NOT_OPS = ("Thunk", "$", "Pjit", "Common", "ParseArguments", "Slinky")
@@ -65,8 +66,11 @@ def op_times(trace_dir: str, num_updates: int) -> collections.Counter:
 def main(argv):
   del argv
   spec, batch_size = walker_spec(), FLAGS.batch_size
-  builder = (SDPGBuilder(paper_config("sdpg", batch_size)) if FLAGS.agent == "sdpg"
-             else D4PGBuilder(paper_config("d4pg", batch_size)))
+  import dataclasses
+  import agents
+  config = dataclasses.replace(agents.PRESETS[FLAGS.agent][FLAGS.preset], batch_size=batch_size,
+                               min_replay_size=max(1000, batch_size))
+  builder = SDPGBuilder(config) if FLAGS.agent == "sdpg" else D4PGBuilder(config)
   batch = jax.device_put(random_batch(spec, batch_size))
   learner = builder.make_learner(spec, risk.parse("neutral"), seed=0, sample=lambda: batch)
   for _ in range(5):

@@ -48,6 +48,10 @@ flags.DEFINE_integer("action_repeat", None, "Frames each action is held for (def
                      "paper 1).")
 flags.DEFINE_float("time_limit", None, "Episode length in seconds (default: the task's own).")
 flags.DEFINE_integer("learner_log_every", 1000, "Learner updates between rows of learner.csv.")
+flags.DEFINE_integer("updates_per_call", None, "K: the due updates run K per jitted call (the same updates and "
+                     "batches; faster). Default: the updates due at each update time (2 at the recipe).")
+flags.DEFINE_integer("update_period", 1, "P: run the due updates every P agent steps instead of after each (the "
+                     "replay ratio stays; a schedule change, as SB3's train_freq). Default 1: after every step.")
 flags.DEFINE_bool("list_tasks", False, "Print every task name and exit.")
 flags.DEFINE_integer("num_actors", 0, "Acting processes on Ray (0: act in this process). Each has its own environment "
                      "and seed and sends transitions to this process, which learns (needs .[distributed]).")
@@ -108,7 +112,7 @@ def resolve():
 
   def flag(name):
     """The flag's value; on --resume, the run's saved value unless the flag was given again; else the preset's."""
-    if saved and not FLAGS[name].present:
+    if saved and not FLAGS[name].present and name in saved["experiment"]:
       return saved["experiment"][name]
     if FLAGS[name].value is None and name in preset:
       return preset[name]
@@ -133,7 +137,8 @@ def resolve():
         eval_every=flag("eval_every"), eval_episodes=flag("eval_episodes"), updates_per_frame=updates_per_frame,
         min_replay_size=flag("min_replay_size"), checkpoint_every=flag("checkpoint_every"),
         keep_checkpoints=flag("keep_checkpoints"), learner_log_every=flag("learner_log_every"),
-        action_repeat=action_repeat, time_limit=flag("time_limit"))
+        action_repeat=action_repeat, time_limit=flag("time_limit"), updates_per_call=flag("updates_per_call"),
+        update_period=flag("update_period"))
   except ValueError as e:
     fail(str(e))
   seed = experiment.seed

@@ -51,3 +51,9 @@ class Learner(VariableSource, Saveable):
   @abc.abstractmethod
   def step(self) -> Mapping[str, float]:
     """Performs one update and returns its metrics (the caller logs them)."""
+
+  def step_many(self, num_updates: int) -> Mapping[str, np.ndarray]:
+    """Performs ``num_updates`` updates, as that many :meth:`step` calls would, and returns each one's metrics on
+    the host, stacked: ``{name: [num_updates]}``. A learner may fuse them into fewer calls (same result)."""
+    metrics = [self.step() for _ in range(num_updates)]
+    return {key: np.stack([np.asarray(m[key]) for m in metrics]) for key in metrics[0]} if metrics else {}

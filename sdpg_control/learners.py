@@ -17,8 +17,13 @@ class JaxLearner(core.Learner):
   """
 
   def __init__(self, update: UpdateFn, initial_state: NamedTuple, sample: Callable[[], types.Transition],
-               variables: Mapping[str, Callable[[Any], Any]], diagnostics: Optional[Callable] = None):
+               variables: Mapping[str, Callable[[Any], Any]], diagnostics: Optional[Callable] = None,
+               updates_per_call: int = 1):
     self._update = jax.jit(update)
+    # K updates in one jitted call: ``lax.scan`` of the same update over K batches stacked on the host, drawn in the
+    # order K step() calls would draw them, so the result is the same computation (tests/test_fused_updates.py).
+    self._fused_update = jax.jit(lambda state, batches: jax.lax.scan(update, state, batches))
+    self.updates_per_call = updates_per_call
     self._diagnostics = None if diagnostics is None else jax.jit(diagnostics)
     self._last_batch = None
     self._state = initial_state
@@ -32,7 +37,44 @@ class JaxLearner(core.Learner):
   def step(self) -> Mapping[str, float]:
     self._last_batch = self._sample()
     self._state, metrics = self._update(self._state, self._last_batch)
+    self._after_updates(1, metrics, stacked=False)
     return metrics
+
+  def _after_updates(self, num_updates: int, metrics: Mapping[str, Any], stacked: bool) -> None:
+    """A hook after each jitted call of ``num_updates`` updates (``metrics``: device arrays, stacked [K] when
+    ``stacked``); nothing by default. Reading a metric here waits for the update: do it rarely."""
+
+  @property
+  def updates_per_call(self) -> int:
+    """K: :meth:`step_many` runs its updates K per jitted call (1: one call per update)."""
+    return self._updates_per_call
+
+  @updates_per_call.setter
+  def updates_per_call(self, k: int) -> None:
+    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1:
+      raise ValueError(f"updates_per_call = {k!r} is not allowed; allowed: an integer >= 1")
+    self._updates_per_call = int(k)
+
+  def step_many(self, num_updates: int) -> Mapping[str, np.ndarray]:
+    """``num_updates`` updates: ``num_updates // K`` fused calls of K, the rest one call each (two compiled
+    functions whatever the count). Returns each update's metrics on the host, stacked [num_updates]; reading them
+    back waits for the updates."""
+    k, groups, done = self._updates_per_call, [], 0
+    while k > 1 and num_updates - done >= k:
+      batches = [self._sample() for _ in range(k)]
+      self._last_batch = batches[-1]
+      stacked = jax.tree_util.tree_map(lambda *xs: np.stack(xs), *batches)
+      self._state, metrics = self._fused_update(self._state, stacked)
+      self._after_updates(k, metrics, stacked=True)
+      groups.append((metrics, True))
+      done += k
+    for _ in range(num_updates - done):
+      groups.append((self.step(), False))
+    groups = jax.device_get(groups)
+    if not groups:
+      return {}
+    return {key: np.concatenate([m[key] if stacked else np.asarray(m[key])[None] for m, stacked in groups])
+            for key in groups[0][0]}
 
   def diagnose(self) -> Mapping[str, Any]:
     """Metrics too costly for every update (``diagnostics(state, batch)``, jitted) on the last update's batch, so

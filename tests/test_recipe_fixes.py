@@ -190,6 +190,10 @@ class _Poisoned:
       metrics["critic_loss"] = jnp.float32(np.nan)
     return metrics
 
+  def step_many(self, num_updates):
+    from sdpg_control import core
+    return core.Learner.step_many(self, num_updates)  # one poisoned step() per update
+
 
 def test_a_diverging_run_stops_with_the_update_and_keeps_the_last_good_checkpoint(tmp_path):
   exp = _tiny_experiment(tmp_path, action_repeat=1, updates_per_frame=1.0, num_steps=1000)

@@ -84,6 +84,7 @@ def test_generator_samples_depend_on_noise_one_sample_per_noise_value():
 
 
 @pytest.mark.parametrize("overrides", [{}, {"noise_layer": 1}, {"noise_mode": "concat"}, {"normalization": "layernorm"},
+                                       {"action_layer": 1}, {"action_layer": 1, "noise_layer": 1},
                                        {"noise_dim": 3}])
 def test_learner_step_finite_traces_once_and_deterministic(overrides):
   config = SDPGConfig(**{**TINY.__dict__, **overrides})

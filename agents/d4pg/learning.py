@@ -94,16 +94,18 @@ class D4PGLearner(learners.JaxLearner):
     self._warned = False
     self._num_steps = 0
 
-  def step(self):
-    metrics = super().step()
-    self._num_steps += 1
-    # Checked every 100 updates only: reading a metric waits for the update, which would stall jax's async dispatch.
-    if not self._warned and self._num_steps % 100 == 0:
-      clipped = float(metrics["clipped_low"]) + float(metrics["clipped_high"])
-      self._clipped_ema = clipped if self._clipped_ema is None else 0.9 * self._clipped_ema + 0.1 * clipped
-      if self._num_steps >= 500 and self._clipped_ema > self._threshold:
-        logging.warning("D4PG: %.1f%% of the target mass falls outside the support [%g, %g] (moving average); "
-                        "widen vmin/vmax (agents.d4pg.builder.suggest_support)", 100 * self._clipped_ema,
-                        *self._support)
-        self._warned = True
-    return metrics
+  def _after_updates(self, num_updates, metrics, stacked):
+    """Every 100 updates, the moving average of the target mass clipped at the support's ends (the latest
+    update's); warns once above the threshold. Only every 100: reading a metric waits for the update, which would
+    stall jax's async dispatch."""
+    before, self._num_steps = self._num_steps, self._num_steps + num_updates
+    if self._warned or self._num_steps // 100 == before // 100:
+      return
+    last = (lambda key: metrics[key][-1]) if stacked else (lambda key: metrics[key])
+    clipped = float(last("clipped_low")) + float(last("clipped_high"))
+    self._clipped_ema = clipped if self._clipped_ema is None else 0.9 * self._clipped_ema + 0.1 * clipped
+    if self._num_steps >= 500 and self._clipped_ema > self._threshold:
+      logging.warning("D4PG: %.1f%% of the target mass falls outside the support [%g, %g] (moving average); "
+                      "widen vmin/vmax (agents.d4pg.builder.suggest_support)", 100 * self._clipped_ema,
+                      *self._support)
+      self._warned = True

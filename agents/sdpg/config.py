@@ -6,6 +6,7 @@ from sdpg_control.networks import NETWORK_KINDS
 from sdpg_control.validation import REPLAY_RELATIONS, Choice, Float, Int, Optional as Maybe, Sizes, Validated, setting
 
 NOISE_LAYERS = (1, 2)
+ACTION_LAYERS = (1, 2)
 NOISE_MODES = ("add", "concat")
 NORMALIZATIONS = ("none", "layernorm")
 
@@ -17,7 +18,7 @@ class SDPGConfig(Validated):
   policy_hidden_sizes: tuple[int, ...] = setting((256, 256), Sizes())
   """Hidden layer sizes of the policy network."""
   critic_hidden_sizes: tuple[int, int] = setting((256, 256), Sizes(2, 2))
-  """The generator critic's two hidden layers: observation-only first layer, then (h1, a, noise) (authors' code)."""
+  """The generator critic's two hidden layers: first (o) or (o, a) (``action_layer``), then (h1, [a,] noise)."""
   network: str = setting("layernorm_mlp", Choice(NETWORK_KINDS))
   """Policy torso kind: "mlp" (ReLU, the paper) or "layernorm_mlp" (Acme's)."""
   num_samples: int = setting(51, Int(low=1, high=10_001))
@@ -26,6 +27,9 @@ class SDPGConfig(Validated):
   """Dimension of each noise sample q ~ N(0, I) (authors' code: one scalar per sample)."""
   noise_layer: int = setting(2, Choice(NOISE_LAYERS))
   """Critic layer the noise enters: 2 (authors' code, with the action) or 1 (with the observation)."""
+  action_layer: int = setting(2, Choice(ACTION_LAYERS))
+  """Critic layer the action enters: 2 (authors' code: the observation alone at layer 1) or 1 (concatenated with
+  the observation, as D4PG's, TD3's and SAC's critics), so Q is two non-linear layers deep in the action."""
   noise_mode: str = setting("concat", Choice(NOISE_MODES))
   """"add": its own linear map added to the layer's pre-activation, each map initialised with its own fan-in
   (authors' code); "concat": the same function class, initialised as one linear map of the concatenated inputs (so
@@ -70,6 +74,7 @@ PRESETS = {
     # The paper (Section 4) and the authors' code: 400-300 ReLU, Adam 1e-4, exploration 0.3, n-step 5, tau 0.001,
     # no normalisation, the authors' critic initialisation, no gradient clipping, no saturation penalty.
     "paper": SDPGConfig(policy_hidden_sizes=(400, 300), critic_hidden_sizes=(400, 300), network="mlp",
-                        noise_mode="add", normalization="none", policy_learning_rate=1e-4, critic_learning_rate=1e-4,
-                        sigma=0.3, n_step=5, target_update_tau=0.001, dqda_clipping=None, pre_tanh_penalty=0.0),
+                        action_layer=2, noise_mode="add", normalization="none", policy_learning_rate=1e-4,
+                        critic_learning_rate=1e-4, sigma=0.3, n_step=5, target_update_tau=0.001, dqda_clipping=None,
+                        pre_tanh_penalty=0.0),
 }

@@ -1,6 +1,7 @@
 """SDPG networks: a tanh policy and the generator critic G(q | o, a). The only haiku in this agent.
 
-The default critic is the authors' (noise at layer 2, added)::
+The authors' critic (noise and action at layer 2; ``action_layer=1`` moves the action to layer 1, with the
+observation, as D4PG's and TD3's critics take it)::
 
   h1 = relu(W1 o + b1)                                   [B, 400]   once per transition
   b  = W2h h1 + W2a a + b2                               [B, 300]   once per transition
@@ -139,25 +140,32 @@ def make_networks(spec: EnvironmentSpec, config: SDPGConfig) -> SDPGNetworks:
   def critic_fn(o, a, q):
     """o [B, O], a [B, A], q [B, n, d] -> z [B, n]."""
     concat = config.noise_mode == "concat"
+    action_first = config.action_layer == 1
     if config.noise_layer == 2:
-      h1 = jax.nn.relu(norm(hk.Linear(h1_size, name="critic_1")(o), "critic_ln_1"))
-      fan_in = (h1_size + act_dim + d) if concat else None
-      # Three linear maps (of h1, a and q) and one bias: the authors' separate layers' biases sum to one.
+      x1 = jnp.concatenate([o, a], -1) if action_first else o
+      h1 = jax.nn.relu(norm(hk.Linear(h1_size, name="critic_1")(x1), "critic_ln_1"))
+      fan_in = (h1_size + (0 if action_first else act_dim) + d) if concat else None
+      # Linear maps of h1, (a) and q and one bias: the authors' separate layers' biases sum to one.
       w_h, b2 = _linear_params(h1_size, h2_size, "critic_2h", fan_in)
-      w_a, _ = _linear_params(act_dim, h2_size, "critic_2a", fan_in, bias=False)
       w_q, _ = _linear_params(d, h2_size, "critic_2q", fan_in, bias=False)
-      base = h1 @ w_h + a @ w_a + b2                                 # [B, H2], once per transition
+      base = h1 @ w_h + b2                                           # [B, H2], once per transition
+      if not action_first:
+        w_a, _ = _linear_params(act_dim, h2_size, "critic_2a", fan_in, bias=False)
+        base = base + a @ w_a
       w3, b3 = _linear_params(h2_size, 1, "critic_3")
       return generator_head(base, q, w_q, w3[:, 0], b3[0])
     else:
       n = q.shape[1]
-      fan_in = (spec.obs_dim + d) if concat else None
-      w_o, b1 = _linear_params(spec.obs_dim, h1_size, "critic_1o", fan_in)
+      x1 = jnp.concatenate([o, a], -1) if action_first else o
+      fan_in = (x1.shape[-1] + d) if concat else None
+      w_o, b1 = _linear_params(x1.shape[-1], h1_size, "critic_1o", fan_in)
       w_q, _ = _linear_params(d, h1_size, "critic_1q", fan_in, bias=False)
-      pre1 = (o @ w_o + b1)[:, None, :] + jnp.einsum("bnd,dh->bnh", q, w_q)
+      pre1 = (x1 @ w_o + b1)[:, None, :] + jnp.einsum("bnd,dh->bnh", q, w_q)
       h1 = jax.nn.relu(norm(pre1, "critic_ln_1"))                    # [B, n, H1]
-      a_n = jnp.broadcast_to(a[:, None, :], (a.shape[0], n, act_dim))
-      h2 = jax.nn.relu(hk.Linear(h2_size, name="critic_2")(jnp.concatenate([h1, a_n], -1)))
+      if not action_first:
+        a_n = jnp.broadcast_to(a[:, None, :], (a.shape[0], n, act_dim))
+        h1 = jnp.concatenate([h1, a_n], -1)
+      h2 = jax.nn.relu(hk.Linear(h2_size, name="critic_2")(h1))
       return hk.Linear(1, name="critic_3")(h2)[..., 0]
 
   policy = hk.without_apply_rng(hk.transform(policy_fn))

@@ -56,11 +56,25 @@ class ExperimentConfig(Validated):
   """Episode length in seconds (None: the task's own, 1000 frames on most tasks)."""
   learner_log_every: int = setting(1000, Int(low=1))
   """Learner updates between rows of learner.csv."""
+  updates_per_call: Optional[int] = setting(None, Maybe(Int(low=1, high=1024)))
+  """K: the updates due run K per jitted call (``lax.scan`` over K batches; the same updates, on the same batches,
+  at the same time). None: the updates due at each update time (updates per agent step x update_period), >= 1."""
+  update_period: int = setting(1, Int(low=1, high=1000))
+  """P: the learner runs the updates due every P inserted transitions instead of after each (SB3's train_freq with
+  gradient_steps = P x updates per agent step). 1 (the default) is the paper's and Acme's schedule; P > 1 changes it
+  (the replay ratio stays) so that more updates fuse into one call."""
 
   @property
   def updates_per_insert(self) -> float:
     """The replay ratio per agent step (per inserted transition): updates_per_frame * action_repeat."""
     return self.updates_per_frame * self.action_repeat
+
+  @property
+  def resolved_updates_per_call(self) -> int:
+    """``updates_per_call``, or the whole updates due at each update time (at least 1) when it is None."""
+    if self.updates_per_call is not None:
+      return self.updates_per_call
+    return max(1, int(self.updates_per_insert * self.update_period + 1e-9))
 
 
 PRESETS = {
@@ -160,6 +174,11 @@ RUN_FORMAT = 2
 _FORMAT_1_AGENT_DEFAULTS = {"pre_tanh_penalty": 0.0, "pre_tanh_bound": 3.0}
 
 
+# Agent fields added within format 2, with the values that reproduce the runs saved before them (the code before
+# a field behaved as this value).
+_ADDED_AGENT_FIELDS = {"sdpg": {"action_layer": 2}}
+
+
 class RunFormatError(ValueError):
   """A run folder that this version cannot read correctly."""
 
@@ -172,7 +191,7 @@ def upgrade_run_description(description: dict, where: str = "run") -> dict:
   that it ran with); with a larger repeat its step counts cannot be read as frames and the folder is refused.
   """
   if description.get("format", 1) == RUN_FORMAT:
-    return description
+    return _with_added_fields(description)
   if description.get("format", 1) != 1:
     raise RunFormatError(f"{where}: run format {description.get('format')!r} is not one this version reads "
                          f"(format {RUN_FORMAT})")
@@ -184,7 +203,14 @@ def upgrade_run_description(description: dict, where: str = "run") -> dict:
         "check out a version from before the frames change to read it)")
   experiment["updates_per_frame"] = experiment.pop("updates_per_step", 1.0)
   agent_config = {**_FORMAT_1_AGENT_DEFAULTS, **description["agent_config"]}
-  return {**description, "format": RUN_FORMAT, "experiment": experiment, "agent_config": agent_config}
+  return _with_added_fields({**description, "format": RUN_FORMAT, "experiment": experiment,
+                             "agent_config": agent_config})
+
+
+def _with_added_fields(description: dict) -> dict:
+  """The description with the agent fields added since it was saved, at the values that reproduce that run."""
+  added = _ADDED_AGENT_FIELDS.get(description.get("agent"), {})
+  return {**description, "agent_config": {**added, **description["agent_config"]}}
 
 
 def target_lag_frames(agent_config, experiment: ExperimentConfig) -> Optional[float]:

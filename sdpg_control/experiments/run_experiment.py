@@ -43,8 +43,9 @@ class LearningActor(core.Actor):
   """
 
   def __init__(self, actor: actors.FeedForwardActor, learner: core.Learner, limiter: RateLimiter,
-               counter: counting.Counter, logger: loggers.Logger, log_every: int):
+               counter: counting.Counter, logger: loggers.Logger, log_every: int, update_period: int = 1):
     self._actor, self._learner, self._limiter = actor, learner, limiter
+    self._update_period = update_period
     self._counter, self._logger, self._log_every = counter, logger, max(1, log_every)
     self.last_metrics: dict = {}
 
@@ -60,30 +61,31 @@ class LearningActor(core.Actor):
   def update(self):
     """Runs the due updates; raises DivergenceError at the first one whose loss or gradient norm is not finite
     (finite losses and gradients keep the parameters finite, so the metrics are the whole check)."""
-    due = self._limiter.updates_due(self._counter.get("inserts"), self._counter.get("learner_steps"))
-    first = self._counter.get("learner_steps") + 1
-    all_metrics = []
-    for _ in range(due):
-      metrics = self._learner.step()
-      all_metrics.append(metrics)
-      steps = self._counter.increment(learner_steps=1)["learner_steps"]
+    inserts = self._counter.get("inserts")
+    if inserts % self._update_period:
+      return                                # update_period P > 1: the due updates wait for the P-th insert
+    due = self._limiter.updates_due(inserts, self._counter.get("learner_steps"))
+    while due > 0:
+      # Up to the next learner.csv row at most, so the row's metrics and diagnostics are those of its update.
+      done = self._counter.get("learner_steps")
+      n = min(due, self._log_every - done % self._log_every)
+      metrics = self._learner.step_many(n)   # waits for the updates: the loop's time split stays right
+      for offset in ([] if all(np.all(np.isfinite(v)) for v in metrics.values()) else range(n)):
+        bad = first_non_finite({key: values[offset] for key, values in metrics.items()})
+        if bad is not None:
+          raise DivergenceError(
+              f"training diverged at learner update {done + offset + 1} ({self._counter.get('train_steps')} "
+              f"frames): {bad[0]} = {bad[1]}. Hint: lower the learning rates, check the reward scale and the D4PG "
+              "support (vmin/vmax), or resume from the last good checkpoint with other settings")
+      steps = self._counter.increment(learner_steps=n)["learner_steps"]
+      due -= n
       if steps % self._log_every == 0:
         diagnose = getattr(self._learner, "diagnose", None)
         extra = diagnose() if diagnose is not None else {}
-        self.last_metrics = {k: float(v) for k, v in {**metrics, **extra}.items()}
+        last = {key: values[-1] for key, values in metrics.items()}
+        self.last_metrics = {k: float(v) for k, v in {**last, **extra}.items()}
         self._logger.write({"env_steps": self._counter.get("train_steps"), "learner_steps": steps,
                             **self.last_metrics})
-    if all_metrics:
-      # JAX dispatches asynchronously: without this wait the update's compute would be charged to the next
-      # select_action (which needs the new parameters), and the loop's time split would be wrong. Reading the
-      # scalars back is the wait, and checks them.
-      for offset, metrics in enumerate(jax.device_get(all_metrics)):
-        bad = first_non_finite(metrics)
-        if bad is not None:
-          raise DivergenceError(
-              f"training diverged at learner update {first + offset} ({self._counter.get('train_steps')} frames): "
-              f"{bad[0]} = {bad[1]}. Hint: lower the learning rates, check the reward scale and the D4PG support "
-              "(vmin/vmax), or resume from the last good checkpoint with other settings")
 
 
 class Progress:
@@ -140,6 +142,8 @@ class Experiment:
     batch_size = agent_config.batch_size
     self.learner = builder.make_learner(self.spec, self.measure, seed,
                                         lambda: sample_levels(self.replay.sample(batch_size)))
+    if hasattr(self.learner, "updates_per_call"):
+      self.learner.updates_per_call = config.resolved_updates_per_call
     self.actor = actors.FeedForwardActor(builder.make_policy(self.spec, evaluation=False), self.learner, seed + 1,
                                          self.adder)
     self.eval_actor = actors.FeedForwardActor(builder.make_policy(self.spec, evaluation=True), self.learner,
@@ -150,7 +154,7 @@ class Experiment:
     self.checkpointer = checkpointing.Checkpointer(os.path.join(workdir, "checkpoints"), config.keep_checkpoints)
     self._logs = {label: loggers.CSVLogger(workdir, label) for label in CSV_LABELS}
     self.learning_actor = LearningActor(self.actor, self.learner, self.limiter, self.counter, self._logs["learner"],
-                                        config.learner_log_every)
+                                        config.learner_log_every, config.update_period)
     self.train_loop = environment_loop.EnvironmentLoop(self.env, self.learning_actor, self.counter,
                                                        label="train", frames_per_step=config.action_repeat)
     self.eval_counter = counting.Counter()

@@ -1,0 +1,98 @@
+"""Fused learner updates (issue 18): K updates in one jitted ``lax.scan`` call compute what K ``step()`` calls do."""
+import csv
+
+import jax
+import numpy as np
+import pytest
+
+import agents
+import risk
+from agents.d4pg import D4PGBuilder, D4PGConfig
+from agents.sdpg import SDPGBuilder, SDPGConfig
+from sdpg_control.experiments import Experiment, ExperimentConfig
+from sdpg_control.testing import agents as agent_testing
+
+SDPG_TINY = SDPGConfig(policy_hidden_sizes=(16, 16), critic_hidden_sizes=(16, 12), num_samples=7, batch_size=8)
+D4PG_TINY = D4PGConfig(policy_hidden_sizes=(16, 16), critic_hidden_sizes=(16, 16), num_atoms=11, vmin=-10.0,
+                       vmax=10.0, batch_size=8, target_update_period=2)
+BUILDERS = {"sdpg": lambda: SDPGBuilder(SDPG_TINY), "d4pg": lambda: D4PGBuilder(D4PG_TINY)}
+
+
+def _learner(agent, measure="cvar0.25", updates_per_call=1):
+  spec = agent_testing.fake_spec()
+  builder = BUILDERS[agent]()
+  learner = builder.make_learner(spec, risk.parse(measure), 0,
+                                 agent_testing.batch_sampler(spec, builder.config.batch_size))
+  learner.updates_per_call = updates_per_call
+  return learner
+
+
+def _assert_trees_close(a, b):
+  for x, y in zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b)):
+    np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=2e-5, atol=1e-6)
+
+
+@pytest.mark.parametrize("agent", ["sdpg", "d4pg"])
+def test_fused_updates_equal_single_steps(agent):
+  single, fused = _learner(agent), _learner(agent, updates_per_call=3)
+  singles = [single.step() for _ in range(3)]
+  rest = single.step_many(4)            # K = 1: one step() per update, stacked
+  metrics = fused.step_many(7)          # 7 = 2 * 3 + 1: two fused calls and a single one
+  _assert_trees_close(single.state, fused.state)
+  assert int(fused.state.steps) == 7
+  for key in singles[0]:
+    assert metrics[key].shape == (7,) and rest[key].shape == (4,), key
+    np.testing.assert_allclose(metrics[key], [float(m[key]) for m in singles] + list(rest[key]), rtol=2e-5,
+                               atol=1e-6, err_msg=key)
+  # The diagnostics see the last update's batch, as after single steps.
+  for key, value in single.diagnose().items():
+    np.testing.assert_allclose(float(fused.diagnose()[key]), float(value), rtol=1e-4, atol=1e-6, err_msg=key)
+  # Two compiled functions whatever the count: one fused (K), one single.
+  fused.step_many(5)
+  assert fused._fused_update._cache_size() == 1 and fused._update._cache_size() == 1
+  assert fused.step_many(0) == {}
+
+
+def test_updates_per_call_refuses_bad_values():
+  learner = _learner("d4pg")
+  for bad in (0, -2, 1.5, True):
+    with pytest.raises(ValueError, match=f"updates_per_call = {bad!r} is not allowed"):
+      learner.updates_per_call = bad
+  with pytest.raises(ValueError, match="updates_per_call"):
+    ExperimentConfig(task="cartpole_balance", updates_per_call=0)
+
+
+def test_resolved_updates_per_call_is_the_updates_per_agent_step(tmp_path):
+  # 1 update per frame x action repeat 2 = 2 updates per agent step; 0.125 x 2 = 0.25 -> 1 (never 0).
+  assert ExperimentConfig(task="cartpole_balance").resolved_updates_per_call == 2
+  assert ExperimentConfig(task="cartpole_balance", updates_per_frame=0.125).resolved_updates_per_call == 1
+  assert ExperimentConfig(task="cartpole_balance", updates_per_call=4).resolved_updates_per_call == 4
+  experiment = Experiment(ExperimentConfig(task="cartpole_balance", agent="sdpg", num_steps=10, time_limit=1.0),
+                          agents.make_builder("sdpg", SDPG_TINY), str(tmp_path), progress=False)
+  assert experiment.learner.updates_per_call == 2
+
+
+def _run(workdir, updates_per_call):
+  config = ExperimentConfig(task="cartpole_balance", agent="d4pg", num_steps=200, eval_every=10 ** 6,
+                            eval_episodes=1, min_replay_size=20, checkpoint_every=10 ** 6, time_limit=1.0,
+                            learner_log_every=5, action_repeat=2, updates_per_frame=1.5,
+                            updates_per_call=updates_per_call)
+  experiment = Experiment(config, agents.make_builder("d4pg", D4PG_TINY), str(workdir), progress=False)
+  experiment.run()
+  experiment._logs["learner"].close()
+  with open(workdir / "learner.csv", newline="") as f:
+    return experiment, list(csv.DictReader(f))
+
+
+def test_experiment_with_fused_updates_trains_and_logs_as_single_updates(tmp_path):
+  # 1.5 updates per frame at action repeat 2: 3 due per agent step, fused as one call of 2 and one single; rows
+  # every 5 updates split the fused groups, so each row is still its own update's metrics.
+  single, single_rows = _run(tmp_path / "single", 1)
+  fused, fused_rows = _run(tmp_path / "fused", 2)
+  assert fused.learner.updates_per_call == 2
+  assert fused.counter.get("learner_steps") == single.counter.get("learner_steps") > 0
+  _assert_trees_close(single.learner.state, fused.learner.state)
+  assert [r["learner_steps"] for r in fused_rows] == [r["learner_steps"] for r in single_rows]
+  assert [int(r["learner_steps"]) % 5 for r in fused_rows] == [0] * len(fused_rows)
+  for a, b in zip(single_rows, fused_rows):
+    np.testing.assert_allclose(float(b["critic_loss"]), float(a["critic_loss"]), rtol=1e-4, atol=1e-6)
