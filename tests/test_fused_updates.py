@@ -96,3 +96,59 @@ def test_experiment_with_fused_updates_trains_and_logs_as_single_updates(tmp_pat
   assert [int(r["learner_steps"]) % 5 for r in fused_rows] == [0] * len(fused_rows)
   for a, b in zip(single_rows, fused_rows):
     np.testing.assert_allclose(float(b["critic_loss"]), float(a["critic_loss"]), rtol=1e-4, atol=1e-6)
+
+
+class _CountingLearner:
+  """Records the size of each step_many call; its metrics are the update's index."""
+
+  def __init__(self):
+    self.calls, self.done = [], 0
+
+  def step_many(self, n):
+    self.calls.append(n)
+    self.done += n
+    return {"loss": np.arange(self.done - n + 1, self.done + 1, dtype=np.float32)}
+
+
+class _Rows:
+  def __init__(self):
+    self.rows = []
+
+  def write(self, row):
+    self.rows.append(row)
+
+
+def _learning_actor(update_period, updates_per_insert=1.0, log_every=1000):
+  from sdpg_control import counting
+  from sdpg_control.experiments.run_experiment import LearningActor
+  from sdpg_control.replay import RateLimiter
+  learner, counter, rows = _CountingLearner(), counting.Counter(), _Rows()
+  actor = LearningActor(None, learner, RateLimiter(updates_per_insert, 4), counter, rows, log_every, update_period)
+  return actor, learner, counter, rows
+
+
+def test_update_period_runs_the_due_updates_every_p_inserts():
+  # min replay 4, 1 update per insert: after insert i >= 4, i - 3 updates are owed. With P = 3 they run at inserts
+  # 6, 9, 12: 3, then 3, then 3 updates (the replay ratio is unchanged; only when they run).
+  actor, learner, counter, _ = _learning_actor(update_period=3)
+  for _ in range(12):
+    counter.increment(inserts=1)
+    actor.update()
+  assert learner.calls == [3, 3, 3] and counter.get("learner_steps") == 9
+  actor, learner, counter, _ = _learning_actor(update_period=1)
+  for _ in range(12):
+    counter.increment(inserts=1)
+    actor.update()
+  assert learner.calls == [1] * 9
+
+
+def test_learner_rows_split_the_due_updates_at_the_log_step():
+  # 2 updates per insert, a row every 3 updates, warm-up 4: inserts 4, 5, 6 owe 2 updates each, run as 2 | 1 + 1 | 2
+  # (insert 5's pair split at update 3, where a row is written; insert 6's pair ends at 6, another row), and each
+  # row holds its own update's metrics.
+  actor, learner, counter, rows = _learning_actor(update_period=1, updates_per_insert=2.0, log_every=3)
+  for _ in range(6):
+    counter.increment(inserts=1)
+    actor.update()
+  assert learner.calls == [2, 1, 1, 2]
+  assert [(r["learner_steps"], r["loss"]) for r in rows.rows] == [(3, 3.0), (6, 6.0)]
