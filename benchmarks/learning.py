@@ -40,13 +40,15 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # run on it (default --out), the evaluation report.
 RAW_FILES = {name: name for name in ("config.json", "eval.csv", "train.csv", "learner.csv", "eval_report.json")}
 RAW_FILES["evaluation/report.json"] = "evaluation_report.json"
-RUN_NAME = re.compile(r"^(?P<agent>[a-z0-9]+)_(?P<risk>.+)_seed(?P<seed>\d+)$")  # the inverse of sweep.run_name
+RUN_NAME = re.compile(r"^(?P<agent>[a-z0-9_]+)_(?P<risk>[^_]+)_seed(?P<seed>\d+)$")  # the inverse of sweep.run_name
 
 FLAGS = flags.FLAGS
 flags.DEFINE_string("sweep_dir", "runs/learning", "The sweep's folder (<task>/<agent>_<risk>_seed<k>/eval.csv).")
 flags.DEFINE_string("out_dir", "benchmarks/results/learning", "Where the results go.")
 flags.DEFINE_string("reference", os.path.join(os.path.dirname(ROOT), "shared", "reference",
                                               "dmc_proprio-d4pg.json.gz"), "Published D4PG scores (JSON, gzip).")
+flags.DEFINE_bool("archive", True, "Also read the runs archived in <out_dir>/runs (raw copies of earlier sessions' "
+                  "runs, committed) where the sweeps lack them.")
 flags.DEFINE_list("budgets", ["100000", "250000", "500000"], "Frame budgets of the table.")
 flags.DEFINE_list("extra_sweeps", [], "More sweeps as label:folder (or folder): their agents appear as "
                   "<label>_<agent>, e.g. paper:runs/learning_paper, or the peer's runs/peer.")
@@ -261,6 +263,12 @@ def main(argv):
     if not os.path.isdir(folder):
       raise app.UsageError(f"--extra_sweeps: {folder} is not a folder")
   rows = [r for label, folder in sweeps for r in read_runs(folder, label)]
+  archive = os.path.join(FLAGS.out_dir, "runs")
+  if FLAGS.archive and os.path.isdir(archive):
+    # Runs kept from earlier sessions (their raw copies, written below): the live sweeps' own runs win.
+    live = {(r["task"], r["agent"], r["risk"], r["seed"]) for r in rows}
+    rows += [r for r in read_runs(archive) if (r["task"], r["agent"], r["risk"], r["seed"]) not in live]
+    rows.sort(key=lambda r: (r["task"], r["agent"], r["risk"], r["seed"], r["env_steps"]))
   if not rows:
     raise app.UsageError(f"no run with an eval.csv under --sweep_dir={FLAGS.sweep_dir}")
   try:
@@ -279,6 +287,8 @@ def main(argv):
   for task, agent, risk_spec, seed, run_dir in sorted({(r["task"], r["agent"], r["risk"], r["seed"], r["run_dir"])
                                                        for r in rows}):
     target = os.path.join(FLAGS.out_dir, "runs", task, sweep.run_name(agent, risk_spec, seed))
+    if os.path.abspath(run_dir) == os.path.abspath(target):
+      continue                                                   # an archived run: already here
     os.makedirs(target, exist_ok=True)
     for name, copy in RAW_FILES.items():
       source = os.path.join(run_dir, name)

@@ -10,5 +10,5 @@ if [ ! -x .peer-venv/bin/python ]; then
 fi
 .peer-venv/bin/python -m pip install --quiet --disable-pip-version-check "torch==2.13.0"
 .peer-venv/bin/python -m pip install --quiet --disable-pip-version-check "sbx-rl==0.28.0" "shimmy[dm-control]" \
-  "dm-control==1.0.52" packaging
+  "dm-control>=1.0.53" packaging
 .peer-venv/bin/python -c "import sbx, shimmy, dm_control; print('sbx', sbx.__version__)"

@@ -42,14 +42,14 @@ OURS = {"sdpg": [], "d4pg": [], "sdpg_k1": ["--updates_per_call=1"], "d4pg_k1": 
         "sdpg_p2": ["--update_period=2"], "d4pg_p2": ["--update_period=2"]}
 
 
-def measure(agent: str) -> float:
-  """Env steps/s of one fresh run of ``agent``."""
+def measure(agent: str) -> tuple[float, dict]:
+  """Env steps/s of one fresh run of ``agent``, and for ours loop_speed's split of the time."""
   if agent.startswith("sbx_"):
     command = [FLAGS.peer_python, os.path.join(ROOT, "benchmarks", "peer_speed_sbx.py"), f"--algo={agent[4:]}",
                f"--task={FLAGS.task}", f"--warmup={FLAGS.warmup}", f"--steps={FLAGS.steps}",
                f"--setting={FLAGS.setting}"]
     result = subprocess.run(command, capture_output=True, text=True, check=True)
-    return float(json.loads(result.stdout.strip().splitlines()[-1])["env_steps_per_second"])
+    return float(json.loads(result.stdout.strip().splitlines()[-1])["env_steps_per_second"]), {}
   with tempfile.TemporaryDirectory() as tmp:
     out = os.path.join(tmp, "loop.json")
     preset = "paper" if FLAGS.setting == "paper" else "control"
@@ -58,7 +58,10 @@ def measure(agent: str) -> float:
                f"--preset={preset}", f"--out={out}"] + OURS[agent]
     subprocess.run(command, capture_output=True, text=True, check=True)
     with open(out) as f:
-      return float(json.load(f)["results"][0]["env_steps_per_second"])
+      loop = json.load(f)["results"][0]
+    split = {key: loop[key] for key in ("env_seconds", "acting_seconds", "update_seconds", "other_seconds",
+                                        "wall_seconds", "updates", "updates_per_call", "update_period")}
+    return float(loop["env_steps_per_second"]), split
 
 
 def summary(measurements: list[dict]) -> dict:
@@ -97,8 +100,8 @@ def main(argv):
   for k in range(FLAGS.rounds):
     order = FLAGS.agents if k % 2 == 0 else list(reversed(FLAGS.agents))
     for agent in order:
-      speed = measure(agent)
-      measurements.append({"round": k, "agent": agent, "env_steps_per_second": speed})
+      speed, split = measure(agent)
+      measurements.append({"round": k, "agent": agent, "env_steps_per_second": speed, **split})
       print(f"round {k}: {agent} {speed:.1f} env steps/s", flush=True)
   table = summary(measurements)
   result = {"task": FLAGS.task, "setting": FLAGS.setting, "warmup": FLAGS.warmup, "steps": FLAGS.steps, "rounds": FLAGS.rounds,

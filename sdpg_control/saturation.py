@@ -15,12 +15,21 @@ def pre_tanh_penalty(u, bound: float):
   return jnp.sum(excess * excess, axis=-1)
 
 
-def pre_tanh_metrics(u) -> dict:
-  """Saturation metrics of a batch of pre-activations u [B, A] for learner.csv.
+def actions_at_bound(u):
+  """The share of components of u [B, A] whose float32 tanh is exactly +-1 (a dead gradient): []."""
+  return jnp.mean(jnp.abs(jnp.tanh(u)) == 1.0)
 
-  ``actions_at_bound``: the share of components whose float32 tanh is exactly +-1 (a dead gradient);
-  ``pre_tanh_p50`` / ``pre_tanh_p99``: percentiles of ``|u|`` over all components.
-  """
-  magnitude = jnp.abs(u).reshape(-1)
-  p50, p99 = jnp.percentile(magnitude, jnp.array([50.0, 99.0]))
-  return {"actions_at_bound": jnp.mean(jnp.abs(jnp.tanh(u)) == 1.0), "pre_tanh_p50": p50, "pre_tanh_p99": p99}
+
+def pre_tanh_percentiles(u) -> dict:
+  """``pre_tanh_p50`` / ``pre_tanh_p99``: percentiles of ``|u|`` over all components of u [B, A].
+
+  A sort of B x A values: 0.8-2 ms of a 17-19 ms update on XLA CPU (benchmarks/profile_update.py, the recipe), so
+  the learners compute it in their log-time diagnostics, not in every update."""
+  p50, p99 = jnp.percentile(jnp.abs(u).reshape(-1), jnp.array([50.0, 99.0]))
+  return {"pre_tanh_p50": p50, "pre_tanh_p99": p99}
+
+
+def pre_tanh_metrics(u) -> dict:
+  """Saturation metrics of a batch of pre-activations u [B, A] for learner.csv: :func:`actions_at_bound` and
+  :func:`pre_tanh_percentiles`."""
+  return {"actions_at_bound": actions_at_bound(u), **pre_tanh_percentiles(u)}

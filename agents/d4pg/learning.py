@@ -11,7 +11,7 @@ from agents.d4pg.losses import make_losses
 from agents.d4pg.networks import D4PGNetworks
 from risk import RiskMeasure
 from sdpg_control import diagnostics as diagnostics_lib
-from sdpg_control import learners, types
+from sdpg_control import learners, saturation, types
 
 
 class TrainingState(NamedTuple):
@@ -71,12 +71,15 @@ def make_update(networks: D4PGNetworks, config: D4PGConfig, risk_measure: RiskMe
 
 
 def make_diagnostics(networks: D4PGNetworks, config: D4PGConfig, risk_measure: RiskMeasure) -> Callable:
-  """``diagnostics(state, batch)``: the cosine between the risk measure's and the mean's action gradients."""
+  """``diagnostics(state, batch)``: the cosine between the risk measure's and the mean's action gradients, and the
+  percentiles of the policy's |pre-tanh output| (after the update, on its batch)."""
   losses = make_losses(networks, config, risk_measure)
 
   def diagnostics(state: TrainingState, batch: types.Transition):
     g_risk, g_mean = losses.action_gradients(state.policy_params, state.critic_params, batch.observation)
-    return {"risk_mean_grad_cosine": diagnostics_lib.gradient_cosine(g_risk, g_mean)}
+    u = networks.policy_pre_tanh(state.policy_params, batch.observation)
+    return {"risk_mean_grad_cosine": diagnostics_lib.gradient_cosine(g_risk, g_mean),
+            **saturation.pre_tanh_percentiles(u)}
 
   return diagnostics
 

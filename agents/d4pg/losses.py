@@ -68,7 +68,7 @@ def make_losses(networks: D4PGNetworks, config: D4PGConfig, risk_measure: RiskMe
     if config.pre_tanh_penalty > 0.0:
       losses = losses + config.pre_tanh_penalty * saturation.pre_tanh_penalty(u, config.pre_tanh_bound)
     return jnp.mean(losses), {"q_risk": jnp.mean(q), "q_mean": jnp.mean(q_mean),
-                              **saturation.pre_tanh_metrics(jax.lax.stop_gradient(u))}
+                              "actions_at_bound": saturation.actions_at_bound(jax.lax.stop_gradient(u))}
 
   def action_gradients(policy_params, critic_params, o_tm1):
     a = networks.policy_apply(policy_params, o_tm1)

@@ -11,7 +11,7 @@ from agents.sdpg.losses import make_losses
 from agents.sdpg.networks import SDPGNetworks
 from risk import RiskMeasure
 from sdpg_control import diagnostics as diagnostics_lib
-from sdpg_control import learners, types
+from sdpg_control import learners, saturation, types
 
 
 class TrainingState(NamedTuple):
@@ -96,13 +96,16 @@ def make_update(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMe
 
 
 def make_diagnostics(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMeasure) -> Callable:
-  """``diagnostics(state, batch)``: the cosine between the risk measure's and the mean's action gradients."""
+  """``diagnostics(state, batch)``: the cosine between the risk measure's and the mean's action gradients, and the
+  percentiles of the policy's |pre-tanh output| (after the update, on its batch)."""
   losses = make_losses(networks, config, risk_measure)
 
   def diagnostics(state: TrainingState, batch: SDPGBatch):
     g_risk, g_mean = losses.action_gradients(state.policy_params, state.critic_params,
                                              batch.transitions.observation, batch.noise[2])
-    return {"risk_mean_grad_cosine": diagnostics_lib.gradient_cosine(g_risk, g_mean)}
+    u = networks.policy_pre_tanh(state.policy_params, batch.transitions.observation)
+    return {"risk_mean_grad_cosine": diagnostics_lib.gradient_cosine(g_risk, g_mean),
+            **saturation.pre_tanh_percentiles(u)}
 
   return diagnostics
 
