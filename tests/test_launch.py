@@ -1,10 +1,13 @@
 """Command lines and the experiment driver: smoke runs, kill and resume, corrupt checkpoints, bad flags."""
+import io
 import json
 import os
 import signal
+import struct
 import subprocess
 import sys
 import time
+import zipfile
 
 import jax
 import numpy as np
@@ -190,8 +193,14 @@ def test_corrupt_checkpoint_gives_a_clear_error_and_keeps_the_previous_one(tmp_p
   assert open(paths[0], "rb").read() == previous
   resumed.restore(paths[0])  # the previous checkpoint is intact and usable
   assert resumed.counter.get("train_steps") == 100
+  # One corrupted byte inside an array: the middle of the largest zip member's data (past its local header, whose
+  # fixed part is 30 bytes plus the name and extra fields), so the flip lands in data whatever the file's layout.
+  with zipfile.ZipFile(io.BytesIO(data)) as archive:
+    member = max(archive.infolist(), key=lambda info: info.file_size)
+  name_len, extra_len = struct.unpack("<HH", data[member.header_offset + 26:member.header_offset + 30])
+  start = member.header_offset + 30 + name_len + extra_len
   flipped = bytearray(data)
-  flipped[len(flipped) // 2] ^= 0xFF  # one corrupted byte inside an array
+  flipped[start + member.compress_size // 2] ^= 0xFF
   with open(paths[-1], "wb") as f:
     f.write(bytes(flipped))
   with pytest.raises(checkpointing.CheckpointError):
