@@ -50,7 +50,7 @@ flags.DEFINE_float("time_limit", None, "Episode length in seconds (default: the 
 flags.DEFINE_integer("learner_log_every", 1000, "Learner updates between rows of learner.csv.")
 flags.DEFINE_integer("updates_per_call", None, "K: the due updates run K per jitted call (the same updates and "
                      "batches; faster). Default: the updates due at each update time (2 at the recipe).")
-flags.DEFINE_integer("update_period", 1, "P: run the due updates every P agent steps instead of after each (the "
+flags.DEFINE_integer("update_period", 1, "P: run the due updates every P inserted transitions instead of after each (the "
                      "replay ratio stays; a schedule change, as SB3's train_freq). Default 1: after every step.")
 flags.DEFINE_bool("list_tasks", False, "Print every task name and exit.")
 flags.DEFINE_integer("num_actors", 0, "Acting processes on Ray (0: act in this process). Each has its own environment "
