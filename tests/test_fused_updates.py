@@ -1,5 +1,6 @@
 """Fused learner updates (issue 18): K updates in one jitted ``lax.scan`` call compute what K ``step()`` calls do."""
 import csv
+import dataclasses
 
 import jax
 import numpy as np
@@ -15,7 +16,9 @@ from sdpg_control.testing import agents as agent_testing
 SDPG_TINY = SDPGConfig(policy_hidden_sizes=(16, 16), critic_hidden_sizes=(16, 12), num_samples=7, batch_size=8)
 D4PG_TINY = D4PGConfig(policy_hidden_sizes=(16, 16), critic_hidden_sizes=(16, 16), num_atoms=11, vmin=-10.0,
                        vmax=10.0, batch_size=8, target_update_period=2)
-BUILDERS = {"sdpg": lambda: SDPGBuilder(SDPG_TINY), "d4pg": lambda: D4PGBuilder(D4PG_TINY)}
+BUILDERS = {"sdpg": lambda: SDPGBuilder(SDPG_TINY), "d4pg": lambda: D4PGBuilder(D4PG_TINY),
+            # the smoothing noise is one more host-drawn array per batch, stacked with the rest
+            "sdpg_smoothed": lambda: SDPGBuilder(dataclasses.replace(SDPG_TINY, target_policy_noise=0.2))}
 
 
 def _learner(agent, measure="cvar0.25", updates_per_call=1):
@@ -32,7 +35,7 @@ def _assert_trees_close(a, b):
     np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=2e-5, atol=1e-6)
 
 
-@pytest.mark.parametrize("agent", ["sdpg", "d4pg"])
+@pytest.mark.parametrize("agent", ["sdpg", "d4pg", "sdpg_smoothed"])
 def test_fused_updates_equal_single_steps(agent):
   single, fused = _learner(agent), _learner(agent, updates_per_call=3)
   singles = [single.step() for _ in range(3)]

@@ -148,6 +148,10 @@ def test_old_run_folders_are_read_with_action_repeat_1_and_refused_otherwise():
   assert new["format"] == experiment_config.RUN_FORMAT
   assert new["experiment"]["updates_per_frame"] == 0.125 and "updates_per_step" not in new["experiment"]
   assert new["agent_config"]["pre_tanh_penalty"] == 0.0  # what the old run trained with
+  # SDPG fields added within format 2 take the values the code before them ran with.
+  assert new["agent_config"]["action_layer"] == 2 and new["agent_config"]["target_policy_noise"] == 0.0
+  saved = {**new, "agent_config": {"target_policy_noise": 0.2}}
+  assert experiment_config.upgrade_run_description(saved)["agent_config"]["target_policy_noise"] == 0.2
   old["experiment"]["action_repeat"] = 2
   with pytest.raises(experiment_config.RunFormatError, match="agent steps at action_repeat=2"):
     experiment_config.upgrade_run_description(old, "runs/x/config.json")

@@ -85,7 +85,7 @@ def test_generator_samples_depend_on_noise_one_sample_per_noise_value():
 
 @pytest.mark.parametrize("overrides", [{}, {"noise_layer": 1}, {"noise_mode": "concat"}, {"normalization": "layernorm"},
                                        {"action_layer": 1}, {"action_layer": 1, "noise_layer": 1},
-                                       {"noise_dim": 3}])
+                                       {"noise_dim": 3}, {"target_policy_noise": 0.2}])
 def test_learner_step_finite_traces_once_and_deterministic(overrides):
   config = SDPGConfig(**{**TINY.__dict__, **overrides})
   spec = agent_testing.fake_spec()
@@ -180,3 +180,45 @@ def test_dqda_clipping_option():
   for x, y in zip(jax.tree_util.tree_leaves(grads[1e6]), jax.tree_util.tree_leaves(grads[None])):
     np.testing.assert_allclose(x, y, rtol=1e-4, atol=1e-7)
   assert norm(grads[1e-6]) < 1e-3 * norm(grads[None])
+
+
+def test_smoothed_target_action_by_hand():
+  # sigma eps = 0.2 * (1, -5, 0.5) = (0.2, -1.0, 0.1) -> clipped to +-0.5: (0.2, -0.5, 0.1);
+  # a + noise = (0.9 + 0.2, -0.2 - 0.5, 0 + 0.1) = (1.1, -0.7, 0.1) -> clipped to [-1, 1]: (1.0, -0.7, 0.1)
+  a_t = jnp.array([0.9, -0.2, 0.0])
+  eps = jnp.array([1.0, -5.0, 0.5])
+  np.testing.assert_allclose(losses.smoothed_target_action(a_t, eps, 0.2, 0.5), [1.0, -0.7, 0.1], rtol=1e-6)
+
+
+def test_target_policy_smoothing_moves_only_the_target_action():
+  spec = agent_testing.fake_spec()
+  config = SDPGConfig(**{**TINY.__dict__, "target_policy_noise": 0.3, "target_noise_clip": 0.4})
+  nets = networks_lib.make_networks(spec, config)
+  pp, cp = nets.policy_init(jax.random.PRNGKey(0)), nets.critic_init(jax.random.PRNGKey(1))
+  batch = agent_testing.random_transitions(spec, 8)
+  q_tm1, q_t = jax.random.normal(jax.random.PRNGKey(2), (2, 8, 7, 1))
+  eps = jax.random.normal(jax.random.PRNGKey(3), (8, spec.act_dim))
+  critic = losses.make_losses(nets, config, risk.parse("neutral")).critic
+  smoothed, _ = critic(cp, cp, pp, batch, q_tm1, q_t, eps)
+  plain, _ = critic(cp, cp, pp, batch, q_tm1, q_t, None)
+  a_t = jnp.clip(nets.policy_apply(pp, batch.next_observation) + jnp.clip(0.3 * eps, -0.4, 0.4), -1.0, 1.0)
+  target = batch.reward[:, None] + batch.discount[:, None] * nets.critic_apply(cp, batch.next_observation, a_t, q_t)
+  z_tm1 = nets.critic_apply(cp, batch.observation, batch.action, q_tm1)
+  np.testing.assert_allclose(smoothed, jnp.mean(losses.quantile_huber_loss(z_tm1, target, 1.0)), rtol=1e-5)
+  assert abs(float(smoothed) - float(plain)) > 1e-6
+
+
+def test_smoothing_noise_is_drawn_only_when_on():
+  spec = agent_testing.fake_spec()
+  for noise, expect in ((0.0, None), (0.2, (8, spec.act_dim))):
+    config = SDPGConfig(**{**TINY.__dict__, "target_policy_noise": noise})
+    learner = SDPGBuilder(config).make_learner(spec, risk.parse("neutral"), 0,
+                                               agent_testing.batch_sampler(spec, config.batch_size))
+    eps = learner._sample().target_action_noise
+    assert (eps is None) if expect is None else (eps.shape == expect)
+  # Off, the generator noise stream is the one a sampler without smoothing draws.
+  sampler = NoiseSampler(1, 8, 7, 1, spec.act_dim)
+  config = SDPGConfig(**{**TINY.__dict__, "target_policy_noise": 0.0})
+  learner = SDPGBuilder(config).make_learner(spec, risk.parse("neutral"), 0,
+                                             agent_testing.batch_sampler(spec, config.batch_size))
+  np.testing.assert_array_equal(learner._sample().noise, sampler())

@@ -46,6 +46,12 @@ class SDPGConfig(Validated):
   """M, transitions per update (paper)."""
   sigma: float = setting(0.2, Float(low=0.0))
   """Exploration constant delta: std of Gaussian noise on canonical actions."""
+  target_policy_noise: float = setting(0.0, Float(low=0.0))
+  """Std of the Gaussian noise added to the target policy's canonical action in the critic's target, which is then
+  clipped to [-1, 1] (TD3's target policy smoothing: the target averages the critic over nearby actions, so the actor
+  cannot exploit a narrow peak of the critic's error); 0 disables."""
+  target_noise_clip: float = setting(0.5, Float(low=0.0))
+  """The smoothing noise is clipped to [-c, c] before it is added (TD3: 0.5)."""
   discount: float = setting(0.99, Float(low=0.0, high=1.0))
   """Per-step (per agent step) discount gamma (authors' code)."""
   n_step: int = setting(3, Int(low=1, high=1000))

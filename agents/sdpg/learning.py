@@ -31,21 +31,28 @@ class TrainingState(NamedTuple):
 
 
 class SDPGBatch(NamedTuple):
-  """One update's inputs: transitions [B] and the generator noise [3, B, n, d] (online, target, actor)."""
+  """One update's inputs: transitions [B], the generator noise [3, B, n, d] (online, target, actor) and the target
+  policy smoothing noise eps [B, A] ~ N(0, I) (None when ``target_policy_noise`` is 0)."""
   transitions: types.Transition
   noise: Any
+  target_action_noise: Any = None
 
 
 class NoiseSampler:
   """Seeded standard-normal noise q ~ N(0, I) of shape [3, B, n, d]: independent draws for the online critic
-  samples, the target samples and the actor."""
+  samples, the target samples and the actor. ``smoothing()`` draws the target policy smoothing noise [B, A] from the
+  same stream (only when smoothing is on, so runs without it draw exactly what they drew before)."""
 
-  def __init__(self, seed: int, batch_size: int, num_samples: int, noise_dim: int):
+  def __init__(self, seed: int, batch_size: int, num_samples: int, noise_dim: int, act_dim: int = 1):
     self._rng = np.random.default_rng(seed)
     self._shape = (3, batch_size, num_samples, noise_dim)
+    self._smoothing_shape = (batch_size, act_dim)
 
   def __call__(self) -> np.ndarray:
     return self._rng.standard_normal(self._shape, dtype=np.float32)
+
+  def smoothing(self) -> np.ndarray:
+    return self._rng.standard_normal(self._smoothing_shape, dtype=np.float32)
 
   def save(self):
     return self._rng.bit_generator.state
@@ -76,7 +83,8 @@ def make_update(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMe
     transitions = batch.transitions
     q_tm1, q_t, q_actor = batch.noise[0], batch.noise[1], batch.noise[2]
     (critic_loss, critic_aux), critic_grads = jax.value_and_grad(losses.critic, has_aux=True)(
-        state.critic_params, state.target_critic_params, state.target_policy_params, transitions, q_tm1, q_t)
+        state.critic_params, state.target_critic_params, state.target_policy_params, transitions, q_tm1, q_t,
+        batch.target_action_noise)
     (actor_loss, actor_aux), policy_grads = jax.value_and_grad(losses.actor, has_aux=True)(
         state.policy_params, state.critic_params, transitions.observation, q_actor)
     critic_updates, critic_opt_state = critic_opt.update(critic_grads, state.critic_opt_state)
@@ -114,10 +122,16 @@ class SDPGLearner(learners.JaxLearner):
   """The shared learner shell; each step draws a replay batch and its generator noise."""
 
   def __init__(self, networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMeasure, seed: int, sample):
-    self._noise = NoiseSampler(seed + 1, config.batch_size, config.num_samples, networks.noise_dim)
+    self._noise = NoiseSampler(seed + 1, config.batch_size, config.num_samples, networks.noise_dim,
+                               networks.act_dim)
+    smoothing = config.target_policy_noise > 0.0
+
+    def batch():
+      return SDPGBatch(sample(), self._noise(), self._noise.smoothing() if smoothing else None)
+
     super().__init__(make_update(networks, config, risk_measure),
                      make_initial_state(networks, config, jax.random.PRNGKey(seed)),
-                     lambda: SDPGBatch(sample(), self._noise()),
+                     batch,
                      {"policy": lambda s: s.policy_params, "critic": lambda s: s.critic_params},
                      make_diagnostics(networks, config, risk_measure))
 

@@ -64,8 +64,13 @@ def _qh_bwd(huber_threshold, grad, g):
 quantile_huber_loss.defvjp(_quantile_huber_value_and_grad, _qh_bwd)  # forward: (loss, grad as residual)
 
 
+def smoothed_target_action(a_t, eps_t, sigma: float, noise_clip: float):
+  """TD3's target policy smoothing: ``clip(a_t + clip(sigma eps_t, -c, c), -1, 1)``; a_t, eps_t [..., A]."""
+  return jnp.clip(a_t + jnp.clip(sigma * eps_t, -noise_clip, noise_clip), -1.0, 1.0)
+
+
 class SDPGLosses(NamedTuple):
-  critic: Callable   # (critic_params, target_critic_params, target_policy_params, batch, q_tm1, q_t) -> (loss, aux)
+  critic: Callable   # (critic_params, target_critic_params, target_policy_params, batch, q_tm1, q_t, eps_t) -> (loss, aux)
   actor: Callable    # (policy_params, critic_params, o_tm1 [B, O], q [B, n, d]) -> (loss, aux)
   action_gradients: Callable  # (policy_params, critic_params, o_tm1, q) -> (d rho / da, d mean / da), [B, A] each
 
@@ -79,9 +84,13 @@ def _risk_and_mean(networks, risk_measure, critic_params, o, a, q):
 def make_losses(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMeasure) -> SDPGLosses:
   """Batched losses closing over the networks, the sample count and the actor's risk measure."""
 
-  def critic(critic_params, target_critic_params, target_policy_params, batch: types.Transition, q_tm1, q_t):
-    """q_tm1, q_t [B, n, d]: independent generator noise for the online samples and the target samples."""
+  def critic(critic_params, target_critic_params, target_policy_params, batch: types.Transition, q_tm1, q_t,
+             eps_t=None):
+    """q_tm1, q_t [B, n, d]: independent generator noise for the online samples and the target samples; eps_t [B, A]
+    (or None): standard-normal target policy smoothing noise, scaled by ``target_policy_noise``."""
     a_t = networks.policy_apply(target_policy_params, batch.next_observation)
+    if eps_t is not None:
+      a_t = smoothed_target_action(a_t, eps_t, config.target_policy_noise, config.target_noise_clip)
     z_t = networks.critic_apply(target_critic_params, batch.next_observation, a_t, q_t)  # [B, n]
     target = batch.reward[:, None] + batch.discount[:, None] * z_t                          # Bellman samples
     z_tm1 = networks.critic_apply(critic_params, batch.observation, batch.action, q_tm1)

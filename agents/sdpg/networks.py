@@ -31,6 +31,7 @@ class SDPGNetworks(NamedTuple):
   critic_init: Callable
   critic_apply: Callable
   noise_dim: int
+  act_dim: int
 
 
 # Transitions per chunk of the per-sample head. The head's [B, n, H] tensors (15.6 MB at B = 256, n = 51, H = 300)
@@ -180,6 +181,7 @@ def make_networks(spec: EnvironmentSpec, config: SDPGConfig) -> SDPGNetworks:
       critic_init=lambda key: critic.init(key, dummy_o, dummy_a, dummy_q),
       critic_apply=critic.apply,
       noise_dim=d,
+      act_dim=act_dim,
   )
 
 
