@@ -21,6 +21,14 @@ class MLP(hk.Module):
     return x
 
 
+def elu(x):
+  """``x`` for x > 0, ``exp(x) - 1`` otherwise: jax.nn.elu with ``exp`` in place of ``expm1``, which XLA CPU
+  evaluates slower (fwd+bwd of [256, 256]: 479 against 581 us, benchmarks/results/percentile_before_after/);
+  they differ by at most about 1e-7 (float32 rounding of exp near 0), gradients included (tests/test_networks.py)."""
+  negative = jnp.where(x > 0, 0.0, x)  # exp of the positive side never runs, so it cannot overflow into the grad
+  return jnp.where(x > 0, x, jnp.exp(negative) - 1.0)
+
+
 class LayerNormMLP(hk.Module):
   """Acme's layer-normalised MLP: Linear -> LayerNorm -> tanh for the first layer, then Linear -> ELU."""
 
@@ -33,7 +41,7 @@ class LayerNormMLP(hk.Module):
     x = hk.Linear(sizes[0], w_init=hk.initializers.VarianceScaling(1.0, "fan_in", "uniform"))(x)
     x = jnp.tanh(hk.LayerNorm(axis=-1, create_scale=True, create_offset=True)(x))
     for size in sizes[1:]:
-      x = jax.nn.elu(hk.Linear(size, w_init=hk.initializers.VarianceScaling(1.0, "fan_in", "uniform"))(x))
+      x = elu(hk.Linear(size, w_init=hk.initializers.VarianceScaling(1.0, "fan_in", "uniform"))(x))
     return x
 
 
