@@ -40,9 +40,8 @@ def main(argv):
     builder = agents.make_builder(agent, dataclasses.replace(agents.PRESETS[agent]["control"], batch_size=batch_size))
     timers = {}
     for name, fn in VARIANTS.items():
-      mlp.elu = fn  # LayerNormMLP looks the function up when the update is traced (on the timer's first call)
+      mlp.elu = fn  # LayerNormMLP looks the function up when the update is traced: in make_timer's warm-up
       timers[name] = learner_speed.make_timer(builder, spec, batch_size, measure)
-      timers[name](2)
     mlp.elu = VARIANTS["exp_minus_1"]
     rates = {name: [] for name in VARIANTS}
     for _ in range(FLAGS.repeats):

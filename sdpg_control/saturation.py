@@ -27,9 +27,3 @@ def pre_tanh_percentiles(u) -> dict:
   the learners compute it in their log-time diagnostics, not in every update."""
   p50, p99 = jnp.percentile(jnp.abs(u).reshape(-1), jnp.array([50.0, 99.0]))
   return {"pre_tanh_p50": p50, "pre_tanh_p99": p99}
-
-
-def pre_tanh_metrics(u) -> dict:
-  """Saturation metrics of a batch of pre-activations u [B, A] for learner.csv: :func:`actions_at_bound` and
-  :func:`pre_tanh_percentiles`."""
-  return {"actions_at_bound": actions_at_bound(u), **pre_tanh_percentiles(u)}

@@ -38,7 +38,7 @@ def test_pre_tanh_penalty_by_hand():
 def test_pre_tanh_metrics_by_hand():
   # float32 tanh(10) is exactly 1 (dead gradient), tanh(3) is not: 1 of 4 components at the bound.
   u = jnp.array([[10.0, 3.0], [-1.0, 0.0]])
-  m = saturation.pre_tanh_metrics(u)
+  m = {"actions_at_bound": saturation.actions_at_bound(u), **saturation.pre_tanh_percentiles(u)}
   assert float(m["actions_at_bound"]) == 0.25
   assert float(m["pre_tanh_p50"]) == pytest.approx(2.0)  # median of 0, 1, 3, 10
   assert float(m["pre_tanh_p99"]) == pytest.approx(3.0 + 0.97 * 7.0)  # 99th: 3 + (3 * 0.99 - 2) * (10 - 3)

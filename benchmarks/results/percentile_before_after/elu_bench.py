@@ -1,8 +1,6 @@
 import time, jax, jax.numpy as jnp, numpy as np
+from sdpg_control.networks.mlp import elu as elu_exp  # the exp(x) - 1 ELU the torsos now use (same function)
 x = jnp.asarray(np.random.default_rng(0).standard_normal((256, 256), dtype=np.float32))
-def elu_exp(x):
-  safe = jnp.where(x > 0, 0.0, x)
-  return jnp.where(x > 0, x, jnp.exp(safe) - 1.0)
 for name, f in (("jax.nn.elu", jax.nn.elu), ("exp-1", elu_exp), ("relu", jax.nn.relu), ("tanh", jnp.tanh)):
   g = jax.jit(jax.value_and_grad(lambda x: jnp.sum(f(x) * x)))
   jax.block_until_ready(g(x))
