@@ -150,6 +150,7 @@ def test_old_run_folders_are_read_with_action_repeat_1_and_refused_otherwise():
   assert new["agent_config"]["pre_tanh_penalty"] == 0.0  # what the old run trained with
   # SDPG fields added within format 2 take the values the code before them ran with.
   assert new["agent_config"]["action_layer"] == 2 and new["agent_config"]["target_policy_noise"] == 0.0
+  assert new["agent_config"]["num_critics"] == 1
   saved = {**new, "agent_config": {"target_policy_noise": 0.2}}
   assert experiment_config.upgrade_run_description(saved)["agent_config"]["target_policy_noise"] == 0.2
   old["experiment"]["action_repeat"] = 2

@@ -85,7 +85,8 @@ def test_generator_samples_depend_on_noise_one_sample_per_noise_value():
 
 @pytest.mark.parametrize("overrides", [{}, {"noise_layer": 1}, {"noise_mode": "concat"}, {"normalization": "layernorm"},
                                        {"action_layer": 1}, {"action_layer": 1, "noise_layer": 1},
-                                       {"noise_dim": 3}, {"target_policy_noise": 0.2}])
+                                       {"noise_dim": 3}, {"target_policy_noise": 0.2}, {"num_critics": 2},
+                                       {"num_critics": 2, "noise_layer": 1}])
 def test_learner_step_finite_traces_once_and_deterministic(overrides):
   config = SDPGConfig(**{**TINY.__dict__, **overrides})
   spec = agent_testing.fake_spec()
@@ -222,3 +223,43 @@ def test_smoothing_noise_is_drawn_only_when_on():
   learner = SDPGBuilder(config).make_learner(spec, risk.parse("neutral"), 0,
                                              agent_testing.batch_sampler(spec, config.batch_size))
   np.testing.assert_array_equal(learner._sample().noise, sampler())
+
+
+def test_clipped_target_samples_by_hand():
+  # generator 1: (3, 1, 2) -> sorted (1, 2, 3); generator 2: (0, 5, 4) -> sorted (0, 4, 5);
+  # rank by rank the smaller: (min(1, 0), min(2, 4), min(3, 5)) = (0, 2, 3)
+  z_t = jnp.array([[3.0, 1.0, 2.0, 0.0, 5.0, 4.0]])
+  np.testing.assert_allclose(losses.clipped_target_samples(z_t, 2), [[0.0, 2.0, 3.0]])
+  np.testing.assert_array_equal(losses.clipped_target_samples(z_t, 1), z_t)  # one generator: unchanged
+  np.testing.assert_array_equal(losses.split_generators(z_t, 2), [[[3.0, 1.0, 2.0]], [[0.0, 5.0, 4.0]]])
+
+
+def test_twin_generators_are_two_independent_critics_trained_on_the_clipped_target():
+  spec = agent_testing.fake_spec()
+  twin = SDPGConfig(**{**TINY.__dict__, "num_critics": 2})
+  nets, single = networks_lib.make_networks(spec, twin), networks_lib.make_networks(spec, TINY)
+  pp, cp = nets.policy_init(jax.random.PRNGKey(0)), nets.critic_init(jax.random.PRNGKey(1))
+  assert sorted({k.split("/")[0] for k in cp}) == ["generator_0", "generator_1"]
+  # Each half of the output is one generator: the single-critic network applied to that generator's parameters.
+  batch = agent_testing.random_transitions(spec, 8)
+  q_tm1, q_t = jax.random.normal(jax.random.PRNGKey(2), (2, 8, 7, 1))
+  z = nets.critic_apply(cp, batch.observation, batch.action, q_tm1)
+  assert z.shape == (8, 14)
+  halves = []
+  for k in range(2):
+    # "generator_k/critic_1" -> "critic_1"; "generator_k" (its parameters outside modules) -> "~", the root's
+    params_k = {("~" if name == f"generator_{k}" else name[len(f"generator_{k}/"):]): v
+                for name, v in cp.items() if name.split("/")[0] == f"generator_{k}"}
+    halves.append(single.critic_apply(params_k, batch.observation, batch.action, q_tm1))
+  np.testing.assert_allclose(z, jnp.concatenate(halves, -1), rtol=1e-6)
+  assert not np.allclose(halves[0], halves[1])
+  # The loss: both generators regress on r + gamma * (rank-wise min of the target generators' samples), summed.
+  loss, _ = losses.make_losses(nets, twin, risk.parse("neutral")).critic(cp, cp, pp, batch, q_tm1, q_t)
+  z_t = nets.critic_apply(cp, batch.next_observation, nets.policy_apply(pp, batch.next_observation), q_t)
+  clipped = jnp.minimum(jnp.sort(z_t[:, :7], -1), jnp.sort(z_t[:, 7:], -1))
+  target = batch.reward[:, None] + batch.discount[:, None] * clipped
+  expected = sum(jnp.mean(losses.quantile_huber_loss(h, target, 1.0)) for h in halves)
+  np.testing.assert_allclose(loss, expected, rtol=1e-5)
+  # The evaluation's return samples pool both generators: 2 n sorted samples.
+  samples = generate_return_samples(nets, cp, batch.observation, batch.action, 0, 7)
+  assert samples.shape == (8, 14) and bool(jnp.all(jnp.diff(samples, axis=-1) >= 0))

@@ -7,6 +7,7 @@ from sdpg_control.validation import REPLAY_RELATIONS, Choice, Float, Int, Option
 
 NOISE_LAYERS = (1, 2)
 ACTION_LAYERS = (1, 2)
+NUM_CRITICS = (1, 2)
 NOISE_MODES = ("add", "concat")
 NORMALIZATIONS = ("none", "layernorm")
 
@@ -30,6 +31,11 @@ class SDPGConfig(Validated):
   action_layer: int = setting(2, Choice(ACTION_LAYERS))
   """Critic layer the action enters: 2 (authors' code: the observation alone at layer 1) or 1 (concatenated with
   the observation, as D4PG's, TD3's and SAC's critics), so Q is two non-linear layers deep in the action."""
+  num_critics: int = setting(1, Choice(NUM_CRITICS))
+  """K, the generators trained side by side. 2 is clipped double Q for a sample critic: each generator is trained on
+  the Bellman samples of the elementwise minimum of the two target generators' sorted samples (TD3's and SAC's
+  pessimistic target, quantile by quantile), and the actor and evaluation use the pooled 2n samples (their mixture).
+  It doubles the critic's cost."""
   noise_mode: str = setting("concat", Choice(NOISE_MODES))
   """"add": its own linear map added to the layer's pre-activation, each map initialised with its own fan-in
   (authors' code); "concat": the same function class, initialised as one linear map of the concatenated inputs (so

@@ -69,6 +69,21 @@ def smoothed_target_action(a_t, eps_t, sigma: float, noise_clip: float):
   return jnp.clip(a_t + jnp.clip(sigma * eps_t, -noise_clip, noise_clip), -1.0, 1.0)
 
 
+def clipped_target_samples(z_t, num_critics: int):
+  """Clipped double Q for sample critics: z_t [B, K n] (K generators side by side) -> [B, n], the elementwise
+  minimum over the generators of their sorted samples (for each rank i, the smallest of the K i-th smallest
+  samples: the quantile function of the pessimistic generator at every level). K = 1 returns z_t unchanged."""
+  if num_critics == 1:
+    return z_t
+  z = jnp.sort(z_t.reshape(z_t.shape[:-1] + (num_critics, -1)), axis=-1)   # [B, K, n]
+  return jnp.min(z, axis=-2)
+
+
+def split_generators(z, num_critics: int):
+  """z [B, K n] -> [K, B, n]: each generator's samples."""
+  return jnp.moveaxis(z.reshape(z.shape[:-1] + (num_critics, -1)), -2, 0)
+
+
 class SDPGLosses(NamedTuple):
   critic: Callable   # (critic_params, target_critic_params, target_policy_params, batch, q_tm1, q_t, eps_t) -> (loss, aux)
   actor: Callable    # (policy_params, critic_params, o_tm1 [B, O], q [B, n, d]) -> (loss, aux)
@@ -86,15 +101,20 @@ def make_losses(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMe
 
   def critic(critic_params, target_critic_params, target_policy_params, batch: types.Transition, q_tm1, q_t,
              eps_t=None):
-    """q_tm1, q_t [B, n, d]: independent generator noise for the online samples and the target samples; eps_t [B, A]
+    """q_tm1, q_t [B, n, d]: independent generator noise (the same for each of the K generators) for the online samples and the target samples; eps_t [B, A]
     (or None): standard-normal target policy smoothing noise, scaled by ``target_policy_noise``."""
     a_t = networks.policy_apply(target_policy_params, batch.next_observation)
     if eps_t is not None:
       a_t = smoothed_target_action(a_t, eps_t, config.target_policy_noise, config.target_noise_clip)
-    z_t = networks.critic_apply(target_critic_params, batch.next_observation, a_t, q_t)  # [B, n]
-    target = batch.reward[:, None] + batch.discount[:, None] * z_t                          # Bellman samples
-    z_tm1 = networks.critic_apply(critic_params, batch.observation, batch.action, q_tm1)
-    losses = quantile_huber_loss(z_tm1, jax.lax.stop_gradient(target), config.huber_threshold)
+    z_t = networks.critic_apply(target_critic_params, batch.next_observation, a_t, q_t)  # [B, K n]
+    z_t = clipped_target_samples(z_t, config.num_critics)                                   # [B, n]
+    target = jax.lax.stop_gradient(batch.reward[:, None] + batch.discount[:, None] * z_t)  # Bellman samples
+    z_tm1 = networks.critic_apply(critic_params, batch.observation, batch.action, q_tm1)  # [B, K n]
+    if config.num_critics == 1:
+      losses = quantile_huber_loss(z_tm1, target, config.huber_threshold)
+    else:  # every generator regresses on the same clipped target; their losses add
+      losses = sum(quantile_huber_loss(z_k, target, config.huber_threshold)
+                   for z_k in split_generators(z_tm1, config.num_critics))
     return jnp.mean(losses), {"z_mean": jnp.mean(z_tm1), "z_std": jnp.mean(jnp.std(z_tm1, axis=-1)),
                               "target_mean": jnp.mean(target)}
 

@@ -24,7 +24,8 @@ from sdpg_control.specs import EnvironmentSpec
 
 class SDPGNetworks(NamedTuple):
   """policy_pre_tanh(params, o[..., O]) -> u[..., A]; policy_apply = tanh(policy_pre_tanh) -> a[..., A];
-  critic_apply(params, o[B, O], a[B, A], q[B, n, d]) -> z[B, n]."""
+  critic_apply(params, o[B, O], a[B, A], q[B, n, d]) -> z[B, K n]: the K = ``num_critics`` generators' samples side by
+  side (columns k n .. (k + 1) n - 1 are generator k's), all driven by the same noise."""
   policy_init: Callable
   policy_pre_tanh: Callable
   policy_apply: Callable
@@ -138,8 +139,8 @@ def make_networks(spec: EnvironmentSpec, config: SDPGConfig) -> SDPGNetworks:
       h = shared.make_torso(config.network, config.policy_hidden_sizes, name="policy_torso")(o)
     return hk.Linear(act_dim, w_init=hk.initializers.VarianceScaling(1e-4), name="policy_head")(h)
 
-  def critic_fn(o, a, q):
-    """o [B, O], a [B, A], q [B, n, d] -> z [B, n]."""
+  def generator_fn(o, a, q):
+    """One generator: o [B, O], a [B, A], q [B, n, d] -> z [B, n]."""
     concat = config.noise_mode == "concat"
     action_first = config.action_layer == 1
     if config.noise_layer == 2:
@@ -168,6 +169,17 @@ def make_networks(spec: EnvironmentSpec, config: SDPGConfig) -> SDPGNetworks:
         h1 = jnp.concatenate([h1, a_n], -1)
       h2 = jax.nn.relu(hk.Linear(h2_size, name="critic_2")(h1))
       return hk.Linear(1, name="critic_3")(h2)[..., 0]
+
+  def critic_fn(o, a, q):
+    """o [B, O], a [B, A], q [B, n, d] -> z [B, K n]. One generator keeps its parameter names unscoped (run folders
+    from before the option load); K > 1 scope theirs ``generator_k/``."""
+    if config.num_critics == 1:
+      return generator_fn(o, a, q)
+    zs = []
+    for k in range(config.num_critics):
+      with hk.name_scope(f"generator_{k}"):
+        zs.append(generator_fn(o, a, q))
+    return jnp.concatenate(zs, -1)
 
   policy = hk.without_apply_rng(hk.transform(policy_fn))
   critic = hk.without_apply_rng(hk.transform(critic_fn))

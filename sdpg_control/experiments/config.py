@@ -176,7 +176,8 @@ _FORMAT_1_AGENT_DEFAULTS = {"pre_tanh_penalty": 0.0, "pre_tanh_bound": 3.0}
 
 # Agent fields added within format 2, with the values that reproduce the runs saved before them (the code before
 # a field behaved as this value).
-_ADDED_AGENT_FIELDS = {"sdpg": {"action_layer": 2, "target_policy_noise": 0.0, "target_noise_clip": 0.5}}
+_ADDED_AGENT_FIELDS = {"sdpg": {"action_layer": 2, "target_policy_noise": 0.0, "target_noise_clip": 0.5,
+                                "num_critics": 1}}
 
 
 class RunFormatError(ValueError):
