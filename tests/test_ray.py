@@ -7,6 +7,8 @@ import numpy as np
 import pytest
 
 ray = pytest.importorskip("ray")
+# One pytest-xdist worker runs every Ray test (scripts/test.sh: --dist loadgroup): one local Ray cluster at a time.
+pytestmark = pytest.mark.xdist_group("ray")
 
 import agents  # noqa: E402
 from agents.sdpg import SDPGConfig  # noqa: E402

@@ -7,6 +7,8 @@ import sys
 import pytest
 
 pytest.importorskip("ray")
+# One pytest-xdist worker runs every Ray test (scripts/test.sh: --dist loadgroup): one local Ray cluster at a time.
+pytestmark = pytest.mark.xdist_group("ray")
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TINY = "batch_size=16,num_samples=9,critic_hidden_sizes=(16,16),policy_hidden_sizes=(16,16)"
