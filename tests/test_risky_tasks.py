@@ -235,3 +235,30 @@ def test_loop_reports_risk_events_for_risky_tasks_only():
 def test_risky_tasks_are_in_the_registry_with_descriptions():
   for name in risky.RISKY_TASKS:
     assert name in envs.all_tasks() and envs.get_task(name).description
+
+
+def test_speed_penalty_model_by_hand():
+  import importlib.util
+  import os
+  import sys
+  if "speed_penalty_model" not in sys.modules:  # its absl flags can be defined once per process
+    path = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "benchmarks",
+                        "speed_penalty_model.py")
+    spec = importlib.util.spec_from_file_location("speed_penalty_model", path)
+    sys.modules["speed_penalty_model"] = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(sys.modules["speed_penalty_model"])
+  model = sys.modules["speed_penalty_model"]
+  rng = np.random.default_rng(0)
+  # At v_max itself nothing is penalised: 4 steps of 3 / 10 = 1.2; discounted 0.3 (1 + .5 + .25 + .125) = 0.5625.
+  episode, discounted, hits = model.constant_speed_returns(3.0, 3.0, 1.0, -5.0, 2, 4, 0.5, rng)
+  np.testing.assert_allclose(episode, [1.2, 1.2])
+  np.testing.assert_allclose(discounted, [0.5625, 0.5625])
+  assert hits.tolist() == [0, 0]
+  # Above it with p = 1 every step is the penalty: 4 * -5 = -20; discounted -5 * 1.875 = -9.375.
+  episode, discounted, hits = model.constant_speed_returns(4.0, 3.0, 1.0, -5.0, 2, 4, 0.5, rng)
+  np.testing.assert_allclose(episode, [-20.0, -20.0])
+  np.testing.assert_allclose(discounted, [-9.375, -9.375])
+  assert hits.tolist() == [4, 4]
+  # Speeds of 10 m/s and more earn the capped reward 1 per step.
+  episode, _, _ = model.constant_speed_returns(12.0, 20.0, 0.5, -5.0, 1, 3, 1.0, rng)
+  np.testing.assert_allclose(episode, [3.0])
