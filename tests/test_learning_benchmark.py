@@ -174,3 +174,21 @@ def test_ablation_table_against_the_recipe(tmp_path):
   # recipe: 60 +- 14.1 (2 seeds), auc (10 + 50) / 2 = 30 and (20 + 70) / 2 = 45 -> 37.5; row: 30, auc 20, -30
   assert "| recipe | walker_walk | sdpg | 2 | 60.0 ± 14.1 | 37.5 ± 10.6 | +0.0 |" in text
   assert "| slow | walker_walk | sdpg | 1 | 30.0 ± 0.0 | 20.0 ± 0.0 | -30.0 |" in text
+
+
+def test_option_update_variants_parse_and_bad_ones_are_refused():
+  sys.path.insert(0, os.path.join(ROOT, "benchmarks"))
+  try:
+    if "option_update" not in sys.modules:  # its absl flags can be defined once per process
+      spec = importlib.util.spec_from_file_location("option_update", os.path.join(ROOT, "benchmarks",
+                                                                                   "option_update.py"))
+      sys.modules["option_update"] = importlib.util.module_from_spec(spec)
+      spec.loader.exec_module(sys.modules["option_update"])
+  finally:
+    sys.path.remove(os.path.join(ROOT, "benchmarks"))
+  parse = sys.modules["option_update"].parse_variants
+  assert parse("recipe:; twin:num_critics=2,batch_size=8") == {"recipe": "", "twin": "num_critics=2,batch_size=8"}
+  with pytest.raises(ValueError, match="name:overrides"):
+    parse("recipe")
+  with pytest.raises(ValueError, match="repeated"):
+    parse("a:;a:num_critics=2")

@@ -237,28 +237,23 @@ def test_risky_tasks_are_in_the_registry_with_descriptions():
     assert name in envs.all_tasks() and envs.get_task(name).description
 
 
-def test_speed_penalty_model_by_hand():
-  import importlib.util
+def test_speed_penalty_model_by_hand(tmp_path):
+  import json
   import os
+  import subprocess
   import sys
-  if "speed_penalty_model" not in sys.modules:  # its absl flags can be defined once per process
-    path = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "benchmarks",
-                        "speed_penalty_model.py")
-    spec = importlib.util.spec_from_file_location("speed_penalty_model", path)
-    sys.modules["speed_penalty_model"] = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(sys.modules["speed_penalty_model"])
-  model = sys.modules["speed_penalty_model"]
-  rng = np.random.default_rng(0)
+  root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+  out = tmp_path / "model.json"
+  result = subprocess.run([sys.executable, os.path.join(root, "benchmarks", "speed_penalty_model.py"),
+                           "--rules=3:1:-5", "--speeds=3,4,12", "--episodes=2", "--steps=4", "--discount=0.5",
+                           f"--out={out}"], capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "JAX_PLATFORMS": "cpu"})
+  assert result.returncode == 0, result.stderr[-2000:]
+  rows = {row["v"]: row for row in json.loads(out.read_text())["rows"]}
   # At v_max itself nothing is penalised: 4 steps of 3 / 10 = 1.2; discounted 0.3 (1 + .5 + .25 + .125) = 0.5625.
-  episode, discounted, hits = model.constant_speed_returns(3.0, 3.0, 1.0, -5.0, 2, 4, 0.5, rng)
-  np.testing.assert_allclose(episode, [1.2, 1.2])
-  np.testing.assert_allclose(discounted, [0.5625, 0.5625])
-  assert hits.tolist() == [0, 0]
+  assert rows[3.0]["return_mean"] == pytest.approx(1.2) and rows[3.0]["return_cvar_0.1"] == pytest.approx(1.2)
+  assert rows[3.0]["discounted_mean"] == pytest.approx(0.5625) and rows[3.0]["penalties_per_episode"] == 0
   # Above it with p = 1 every step is the penalty: 4 * -5 = -20; discounted -5 * 1.875 = -9.375.
-  episode, discounted, hits = model.constant_speed_returns(4.0, 3.0, 1.0, -5.0, 2, 4, 0.5, rng)
-  np.testing.assert_allclose(episode, [-20.0, -20.0])
-  np.testing.assert_allclose(discounted, [-9.375, -9.375])
-  assert hits.tolist() == [4, 4]
-  # Speeds of 10 m/s and more earn the capped reward 1 per step.
-  episode, _, _ = model.constant_speed_returns(12.0, 20.0, 0.5, -5.0, 1, 3, 1.0, rng)
-  np.testing.assert_allclose(episode, [3.0])
+  assert rows[4.0]["return_mean"] == pytest.approx(-20.0) and rows[4.0]["discounted_cvar_0.1"] == pytest.approx(-9.375)
+  assert rows[4.0]["penalties_per_episode"] == 4
+  assert rows[12.0]["return_mean"] == pytest.approx(-20.0)  # the capped reward 1 is replaced just the same
