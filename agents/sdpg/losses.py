@@ -101,8 +101,9 @@ def make_losses(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMe
 
   def critic(critic_params, target_critic_params, target_policy_params, batch: types.Transition, q_tm1, q_t,
              eps_t=None):
-    """q_tm1, q_t [B, n, d]: independent generator noise (the same for each of the K generators) for the online samples and the target samples; eps_t [B, A]
-    (or None): standard-normal target policy smoothing noise, scaled by ``target_policy_noise``."""
+    """q_tm1, q_t [B, n, d]: independent generator noise for the online samples and the target samples (the same
+    for each of the K generators); eps_t [B, A] (or None): standard-normal target policy smoothing noise, scaled by
+    ``target_policy_noise``."""
     a_t = networks.policy_apply(target_policy_params, batch.next_observation)
     if eps_t is not None:
       a_t = smoothed_target_action(a_t, eps_t, config.target_policy_noise, config.target_noise_clip)
