@@ -69,19 +69,18 @@ def smoothed_target_action(a_t, eps_t, sigma: float, noise_clip: float):
   return jnp.clip(a_t + jnp.clip(sigma * eps_t, -noise_clip, noise_clip), -1.0, 1.0)
 
 
+def split_generators(z, num_critics: int):
+  """z [B, K n] -> [K, B, n]: each generator's samples."""
+  return jnp.moveaxis(z.reshape(z.shape[:-1] + (num_critics, -1)), -2, 0)
+
+
 def clipped_target_samples(z_t, num_critics: int):
   """Clipped double Q for sample critics: z_t [B, K n] (K generators side by side) -> [B, n], the elementwise
   minimum over the generators of their sorted samples (for each rank i, the smallest of the K i-th smallest
   samples: the quantile function of the pessimistic generator at every level). K = 1 returns z_t unchanged."""
   if num_critics == 1:
     return z_t
-  z = jnp.sort(z_t.reshape(z_t.shape[:-1] + (num_critics, -1)), axis=-1)   # [B, K, n]
-  return jnp.min(z, axis=-2)
-
-
-def split_generators(z, num_critics: int):
-  """z [B, K n] -> [K, B, n]: each generator's samples."""
-  return jnp.moveaxis(z.reshape(z.shape[:-1] + (num_critics, -1)), -2, 0)
+  return jnp.min(jnp.sort(split_generators(z_t, num_critics), axis=-1), axis=0)
 
 
 class SDPGLosses(NamedTuple):
