@@ -33,20 +33,21 @@ flags.DEFINE_integer("update_period", 1, "P: the due updates run every P agent s
 flags.DEFINE_integer("warmup", 2000, "Env steps before the timed window (learning starts at 1000).")
 flags.DEFINE_integer("steps", 2000, "Env steps in the timed window (whole 1000-step episodes).")
 flags.DEFINE_string("task", "walker_walk", "Task.")
+flags.DEFINE_string("config", "", "Agent config overrides, as launch/run.py --config (e.g. policy_delay=2).")
 flags.DEFINE_string("out", "", "Write the results as JSON here.")
 
 
 def measure(agent: str, updates_per_frame: float, updates_per_call) -> dict:
   import agents
   from sdpg_control.experiments import Experiment, ExperimentConfig
-  from sdpg_control.experiments.config import PRESETS
+  from sdpg_control.experiments.config import PRESETS, override_config
   config = ExperimentConfig(task=FLAGS.task, agent=agent, seed=0, num_steps=FLAGS.warmup, eval_every=10 ** 9,
                             eval_episodes=1, updates_per_frame=updates_per_frame,
                             action_repeat=PRESETS[FLAGS.preset]["action_repeat"], checkpoint_every=10 ** 9,
                             learner_log_every=10 ** 9, updates_per_call=updates_per_call,
                             update_period=FLAGS.update_period)
   with tempfile.TemporaryDirectory() as workdir:
-    builder = agents.make_builder(agent, agents.PRESETS[agent][FLAGS.preset])
+    builder = agents.make_builder(agent, override_config(agents.PRESETS[agent][FLAGS.preset], FLAGS.config))
     experiment = Experiment(config, builder, workdir, progress=False)
     experiment._evaluate = lambda scheduled: ({}, None)  # no evaluation episodes in a throughput run
     experiment._finish = lambda: {}                # nor the final evaluation and checkpoint
@@ -61,7 +62,7 @@ def measure(agent: str, updates_per_frame: float, updates_per_call) -> dict:
   split = {key: sum(float(r[f"{key}_seconds"]) for r in rows) for key in ("env", "actor", "update")}
   steps = sum(int(r["episode_length"]) for r in rows)
   other = wall - sum(split.values())
-  return {"agent": agent, "preset": FLAGS.preset, "updates_per_frame": updates_per_frame,
+  return {"agent": agent, "preset": FLAGS.preset, "config": FLAGS.config, "updates_per_frame": updates_per_frame,
           "updates_per_call": config.resolved_updates_per_call, "update_period": FLAGS.update_period,
           "env_steps": steps,
           "updates": experiment.counter.get("learner_steps"), "wall_seconds": wall,

@@ -38,8 +38,10 @@ flags.DEFINE_list("agents", ["sbx_td3", "sbx_ddpg", "sdpg", "d4pg", "sdpg_p2", "
 # Ours: agent -> extra loop_speed flags. Plain: the defaults (the updates due at each update time in one jitted call:
 # 2 at the recipe, 1 at the paper preset). "_k1": one call per update (before fused updates). "_p2": the due updates
 # every 2 agent steps, 2 per call (SB3's train_freq=2, gradient_steps=2; a schedule change, same replay ratio).
+# "_d2": TD3's policy delay 2 (the actor and the targets at every second update; an algorithm option).
 OURS = {"sdpg": [], "d4pg": [], "sdpg_k1": ["--updates_per_call=1"], "d4pg_k1": ["--updates_per_call=1"],
-        "sdpg_p2": ["--update_period=2"], "d4pg_p2": ["--update_period=2"]}
+        "sdpg_p2": ["--update_period=2"], "d4pg_p2": ["--update_period=2"],
+        "sdpg_d2": ["--config=policy_delay=2"], "d4pg_d2": ["--config=policy_delay=2"]}
 
 
 def measure(agent: str) -> tuple[float, dict]:

@@ -9,6 +9,20 @@ from sdpg_control import core, types
 UpdateFn = Callable[[Any, types.Transition], tuple[Any, Mapping[str, Any]]]
 
 
+def every(period: int, count, step: Callable, skip: Callable, *args):
+  """``step(*args)`` when ``count % period == 0``, else ``skip(*args)`` (inside jit: ``lax.cond``, so only one branch
+  runs); ``period`` 1 calls ``step`` directly, so the computation is exactly the undelayed one.
+
+  Both return ``(outputs, metrics)``; ``skip`` returns the outputs alone and its metrics are ``step``'s as zeros
+  (finite, so the divergence check passes; learner.csv logs the last update of a row, an actor step whenever the
+  row's interval is a multiple of ``period``). Used for TD3's delayed actor and target updates."""
+  if period == 1:
+    return step(*args)
+  _, metric_shapes = jax.eval_shape(step, *args)
+  zeros = jax.tree_util.tree_map(lambda s: jax.numpy.zeros(s.shape, s.dtype), metric_shapes)
+  return jax.lax.cond(count % period == 0, step, lambda *a: (skip(*a), zeros), *args)
+
+
 class JaxLearner(core.Learner):
   """Samples a batch, runs ``update(state, batch) -> (state, metrics)`` (jitted once) and returns the metrics.
 

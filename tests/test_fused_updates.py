@@ -19,7 +19,10 @@ D4PG_TINY = D4PGConfig(policy_hidden_sizes=(16, 16), critic_hidden_sizes=(16, 16
 BUILDERS = {"sdpg": lambda: SDPGBuilder(SDPG_TINY), "d4pg": lambda: D4PGBuilder(D4PG_TINY),
             # the smoothing noise is one more host-drawn array per batch, stacked with the rest
             "sdpg_smoothed": lambda: SDPGBuilder(dataclasses.replace(SDPG_TINY, target_policy_noise=0.2)),
-            "sdpg_twin": lambda: SDPGBuilder(dataclasses.replace(SDPG_TINY, num_critics=2))}
+            "sdpg_twin": lambda: SDPGBuilder(dataclasses.replace(SDPG_TINY, num_critics=2)),
+            # TD3's policy delay: a lax.cond inside the scanned update
+            "sdpg_delayed": lambda: SDPGBuilder(dataclasses.replace(SDPG_TINY, policy_delay=2)),
+            "d4pg_delayed": lambda: D4PGBuilder(dataclasses.replace(D4PG_TINY, policy_delay=2))}
 
 
 def _learner(agent, measure="cvar0.25", updates_per_call=1):
@@ -36,7 +39,7 @@ def _assert_trees_close(a, b):
     np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=2e-5, atol=1e-6)
 
 
-@pytest.mark.parametrize("agent", ["sdpg", "d4pg", "sdpg_smoothed", "sdpg_twin"])
+@pytest.mark.parametrize("agent", ["sdpg", "d4pg", "sdpg_smoothed", "sdpg_twin", "sdpg_delayed", "d4pg_delayed"])
 def test_fused_updates_equal_single_steps(agent):
   single, fused = _learner(agent), _learner(agent, updates_per_call=3)
   singles = [single.step() for _ in range(3)]

@@ -40,6 +40,9 @@ class D4PGConfig(Validated):
   """Hard copy of online to target parameters every this many updates (Acme); ignored when target_update_tau is set."""
   target_update_tau: Optional[float] = setting(0.005, Maybe(Float(low=0.0, high=1.0, low_open=True)))
   """If set, soft (Polyak) target updates with this rate every update instead of periodic copies."""
+  policy_delay: int = setting(1, Int(low=1, high=1000))
+  """d: the actor step (and the Polyak target updates) run at every d-th update, the critic at every update (TD3's
+  policy delay, 2 in TD3 and SBX); 1 updates all of them every time. Periodic copies keep their own period."""
   dqda_clipping: Optional[float] = setting(1.0, Maybe(Float(low=0.0, low_open=True)))
   """Clip dQ/da to L2 norm c in the DPG loss (rlax.dpg_loss; Acme clipping=True is c = 1); None disables."""
   pre_tanh_bound: float = setting(3.0, Float(low=0.0, low_open=True))

@@ -39,32 +39,42 @@ def _optimisers(config: D4PGConfig):
 
 
 def make_update(networks: D4PGNetworks, config: D4PGConfig, risk_measure: RiskMeasure) -> Callable:
-  """``update(state, batch)``: one critic and one actor step, both from the pre-update parameters (as Acme)."""
+  """``update(state, batch)``: one critic and one actor step, both from the pre-update parameters (as Acme); with
+  ``policy_delay`` d > 1 the actor step and the Polyak target updates run at every d-th update only (TD3)."""
   losses = make_losses(networks, config, risk_measure)
   policy_opt, critic_opt = _optimisers(config)
 
   def update(state: TrainingState, batch: types.Transition):
     (critic_loss, critic_aux), critic_grads = jax.value_and_grad(losses.critic, has_aux=True)(
         state.critic_params, state.target_critic_params, state.target_policy_params, batch)
-    (actor_loss, actor_aux), policy_grads = jax.value_and_grad(losses.actor, has_aux=True)(
-        state.policy_params, state.critic_params, batch.observation)
     critic_updates, critic_opt_state = critic_opt.update(critic_grads, state.critic_opt_state)
-    policy_updates, policy_opt_state = policy_opt.update(policy_grads, state.policy_opt_state)
     critic_params = optax.apply_updates(state.critic_params, critic_updates)
-    policy_params = optax.apply_updates(state.policy_params, policy_updates)
     steps = state.steps + 1
-    if config.target_update_tau is not None:
-      target_policy, target_critic = optax.incremental_update(
-          (policy_params, critic_params), (state.target_policy_params, state.target_critic_params),
-          config.target_update_tau)
-    else:
+
+    def actor_step(state, critic_params):
+      (actor_loss, actor_aux), policy_grads = jax.value_and_grad(losses.actor, has_aux=True)(
+          state.policy_params, state.critic_params, batch.observation)
+      policy_updates, policy_opt_state = policy_opt.update(policy_grads, state.policy_opt_state)
+      policy_params = optax.apply_updates(state.policy_params, policy_updates)
+      targets = (state.target_policy_params, state.target_critic_params)
+      if config.target_update_tau is not None:   # Polyak targets move with the actor step (TD3's delay)
+        targets = optax.incremental_update((policy_params, critic_params), targets, config.target_update_tau)
+      return ((policy_params, policy_opt_state, *targets),
+              {"actor_loss": actor_loss, **actor_aux, "policy_grad_norm": optax.tree.norm(policy_grads)})
+
+    def hold(state, critic_params):
+      return state.policy_params, state.policy_opt_state, state.target_policy_params, state.target_critic_params
+
+    (policy_params, policy_opt_state, target_policy, target_critic), actor_metrics = learners.every(
+        config.policy_delay, steps, actor_step, hold, state, critic_params)
+    if config.target_update_tau is None:   # a copy every target_update_period updates, whatever the delay
       target_policy, target_critic = optax.periodic_update(
-          (policy_params, critic_params), (state.target_policy_params, state.target_critic_params), steps,
-          config.target_update_period)
+          (policy_params, critic_params), (target_policy, target_critic), steps, config.target_update_period)
     new_state = TrainingState(policy_params, critic_params, target_policy, target_critic, policy_opt_state,
                               critic_opt_state, steps)
-    metrics = {"critic_loss": critic_loss, "actor_loss": actor_loss, **critic_aux, **actor_aux,
-               "critic_grad_norm": optax.tree.norm(critic_grads), "policy_grad_norm": optax.tree.norm(policy_grads)}
+    actor_aux = {k: v for k, v in actor_metrics.items() if k not in ("actor_loss", "policy_grad_norm")}
+    metrics = {"critic_loss": critic_loss, "actor_loss": actor_metrics["actor_loss"], **critic_aux, **actor_aux,
+               "critic_grad_norm": optax.tree.norm(critic_grads), "policy_grad_norm": actor_metrics["policy_grad_norm"]}
     return new_state, metrics
 
   return update

@@ -64,6 +64,9 @@ class SDPGConfig(Validated):
   """Steps of the n-step return."""
   target_update_tau: float = setting(0.005, Float(low=0.0, high=1.0, low_open=True))
   """Soft target update rate per learner step."""
+  policy_delay: int = setting(1, Int(low=1, high=1000))
+  """d: the actor step and the target updates run at every d-th update, the critic at every update (TD3's policy
+  delay, 2 in TD3 and SBX); 1 updates all three every time. d > 1 also slows the targets d-fold per frame."""
   dqda_clipping: Optional[float] = setting(1.0, Maybe(Float(low=0.0, low_open=True)))
   """None (the paper): the actor differentiates rho(G(q | o, pi(o))) end to end. A number: each transition's action
   gradient d rho / d a is clipped to that L2 norm first (as Acme's D4PG, rlax.dpg_loss)."""

@@ -75,7 +75,8 @@ def make_initial_state(networks: SDPGNetworks, config: SDPGConfig, key) -> Train
 
 
 def make_update(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMeasure) -> Callable:
-  """One critic and one actor step from the pre-update parameters, then soft target updates with rate tau."""
+  """One critic and one actor step from the pre-update parameters, then soft target updates with rate tau; with
+  ``policy_delay`` d > 1 the actor step and the target updates run at every d-th update only (TD3)."""
   losses = make_losses(networks, config, risk_measure)
   policy_opt, critic_opt = _optimisers(config)
 
@@ -85,19 +86,31 @@ def make_update(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMe
     (critic_loss, critic_aux), critic_grads = jax.value_and_grad(losses.critic, has_aux=True)(
         state.critic_params, state.target_critic_params, state.target_policy_params, transitions, q_tm1, q_t,
         batch.target_action_noise)
-    (actor_loss, actor_aux), policy_grads = jax.value_and_grad(losses.actor, has_aux=True)(
-        state.policy_params, state.critic_params, transitions.observation, q_actor)
     critic_updates, critic_opt_state = critic_opt.update(critic_grads, state.critic_opt_state)
-    policy_updates, policy_opt_state = policy_opt.update(policy_grads, state.policy_opt_state)
     critic_params = optax.apply_updates(state.critic_params, critic_updates)
-    policy_params = optax.apply_updates(state.policy_params, policy_updates)
-    target_policy, target_critic = optax.incremental_update(
-        (policy_params, critic_params), (state.target_policy_params, state.target_critic_params),
-        config.target_update_tau)
+    steps = state.steps + 1
+
+    def actor_and_targets(state, critic_params):
+      (actor_loss, actor_aux), policy_grads = jax.value_and_grad(losses.actor, has_aux=True)(
+          state.policy_params, state.critic_params, transitions.observation, q_actor)
+      policy_updates, policy_opt_state = policy_opt.update(policy_grads, state.policy_opt_state)
+      policy_params = optax.apply_updates(state.policy_params, policy_updates)
+      target_policy, target_critic = optax.incremental_update(
+          (policy_params, critic_params), (state.target_policy_params, state.target_critic_params),
+          config.target_update_tau)
+      return ((policy_params, policy_opt_state, target_policy, target_critic),
+              {"actor_loss": actor_loss, **actor_aux, "policy_grad_norm": optax.tree.norm(policy_grads)})
+
+    def hold(state, critic_params):
+      return state.policy_params, state.policy_opt_state, state.target_policy_params, state.target_critic_params
+
+    (policy_params, policy_opt_state, target_policy, target_critic), actor_metrics = learners.every(
+        config.policy_delay, steps, actor_and_targets, hold, state, critic_params)
     new_state = TrainingState(policy_params, critic_params, target_policy, target_critic, policy_opt_state,
-                              critic_opt_state, state.steps + 1)
-    metrics = {"critic_loss": critic_loss, "actor_loss": actor_loss, **critic_aux, **actor_aux,
-               "critic_grad_norm": optax.tree.norm(critic_grads), "policy_grad_norm": optax.tree.norm(policy_grads)}
+                              critic_opt_state, steps)
+    actor_aux = {k: v for k, v in actor_metrics.items() if k not in ("actor_loss", "policy_grad_norm")}
+    metrics = {"critic_loss": critic_loss, "actor_loss": actor_metrics["actor_loss"], **critic_aux, **actor_aux,
+               "critic_grad_norm": optax.tree.norm(critic_grads), "policy_grad_norm": actor_metrics["policy_grad_norm"]}
     return new_state, metrics
 
   return update

@@ -177,7 +177,8 @@ _FORMAT_1_AGENT_DEFAULTS = {"pre_tanh_penalty": 0.0, "pre_tanh_bound": 3.0}
 # Agent fields added within format 2, with the values that reproduce the runs saved before them (the code before
 # a field behaved as this value).
 _ADDED_AGENT_FIELDS = {"sdpg": {"action_layer": 2, "target_policy_noise": 0.0, "target_noise_clip": 0.5,
-                                "num_critics": 1}}
+                                "num_critics": 1, "policy_delay": 1},
+                       "d4pg": {"policy_delay": 1}}
 
 
 class RunFormatError(ValueError):
@@ -219,7 +220,7 @@ def target_lag_frames(agent_config, experiment: ExperimentConfig) -> Optional[fl
   period / updates per frame for periodic copies; None when the agent has neither. The target's speed per frame
   depends on the replay ratio, so a run states it (config.json, the first progress line)."""
   tau = getattr(agent_config, "target_update_tau", None)
-  if tau:
-    return 1.0 / (tau * experiment.updates_per_frame)
+  if tau:   # with a policy delay d the Polyak updates run at every d-th update
+    return getattr(agent_config, "policy_delay", 1) / (tau * experiment.updates_per_frame)
   period = getattr(agent_config, "target_update_period", None)
   return None if period is None else period / experiment.updates_per_frame

@@ -1,0 +1,61 @@
+"""benchmarks/risk_tradeoff.py: the paired bootstrap of risk-averse minus neutral, and the comparison rows."""
+import importlib.util
+import os
+import sys
+
+import numpy as np
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def load_module():
+  """benchmarks/risk_tradeoff.py as a module, loaded once (its absl flags can be defined only once per process)."""
+  if "risk_tradeoff_benchmark" not in sys.modules:
+    spec = importlib.util.spec_from_file_location("risk_tradeoff_benchmark",
+                                                  os.path.join(ROOT, "benchmarks", "risk_tradeoff.py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    sys.modules["risk_tradeoff_benchmark"] = module
+  return sys.modules["risk_tradeoff_benchmark"]
+
+
+def test_paired_bootstrap_by_hand():
+  boot = load_module().paired_bootstrap
+  # Two seeds with differences 0 and 4: a resample of 2 seeds has mean 0 (both 0: p 1/4), 2 (p 1/2) or 4 (p 1/4),
+  # so the 2.5% quantile is 0 and the 97.5% quantile 4, and the mean is (0 + 4) / 2 = 2.
+  assert boot([0.0, 4.0], num_resamples=20000) == (2.0, 0.0, 4.0)
+  # Equal differences have no spread: (2, 2, 2); one seed too.
+  assert boot([2.0, 2.0, 2.0]) == (2.0, 2.0, 2.0)
+  assert boot([-1.5]) == (-1.5, -1.5, -1.5)
+  # Five seeds 1..5: mean 3, interval inside [1, 5] and around 3 (resample means have std sqrt(2 / 5) = 0.63).
+  mean, low, high = boot([1.0, 2.0, 3.0, 4.0, 5.0])
+  assert mean == 3.0 and 1.0 <= low < 2.2 and 3.8 < high <= 5.0
+  with pytest.raises(ValueError, match="non-empty"):
+    boot([])
+
+
+def _row(task, agent, risk, seed, mean, cvar, events):
+  return {"task": task, "agent": agent, "risk": risk, "seed": seed, "return_mean": mean, "return_cvar_0.1": cvar,
+          "risk_events_per_episode": events}
+
+
+def test_compare_pairs_seeds_and_flags_intervals_that_exclude_zero():
+  module = load_module()
+  rows = [_row("pm", "sdpg", "neutral", s, 350.0 + s, 300.0, 0.7) for s in range(3)]
+  # cvar0.1: mean 10 lower in every seed, CVaR 20 higher, events 0.5 fewer; seed 3 has no neutral run (not paired).
+  rows += [_row("pm", "sdpg", "cvar0.1", s, 340.0 + s, 320.0, 0.2) for s in range(4)]
+  table = {c["metric"]: c for c in module.compare(rows, "neutral", num_resamples=1000)}
+  assert set(table) == {"return_mean", "return_cvar_0.1", "risk_events_per_episode"}
+  assert table["return_mean"]["seeds"] == 3
+  assert table["return_mean"]["difference"] == pytest.approx(-10.0)        # (340 - 350) in each paired seed
+  assert (table["return_mean"]["ci_low"], table["return_mean"]["ci_high"]) == pytest.approx((-10.0, -10.0))
+  assert table["return_cvar_0.1"]["difference"] == pytest.approx(20.0) and table["return_cvar_0.1"]["excludes_zero"]
+  assert table["risk_events_per_episode"]["difference"] == pytest.approx(-0.5)
+  assert table["return_mean"]["baseline_mean"] == pytest.approx(351.0)     # (350 + 351 + 352) / 3
+  # A difference of +1 and -1 over two seeds: interval [-1, 1] contains 0.
+  rows = [_row("pm", "d4pg", "neutral", 0, 0.0, 0.0, 0.0), _row("pm", "d4pg", "neutral", 1, 0.0, 0.0, 0.0),
+          _row("pm", "d4pg", "wang-0.75", 0, 1.0, 1.0, 0.0), _row("pm", "d4pg", "wang-0.75", 1, -1.0, -1.0, 0.0)]
+  entry = module.compare(rows, num_resamples=4000)[0]
+  assert (entry["ci_low"], entry["ci_high"]) == (-1.0, 1.0) and not entry["excludes_zero"]
+  assert "[-1.00, +1.00]" in module.comparison_markdown([entry])
