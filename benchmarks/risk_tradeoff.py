@@ -1,20 +1,25 @@
-"""Does a risk-averse SDPG agent trade mean return for its lower tail on the risky tasks? Trains, evaluates, tabulates.
+"""Do risk-averse agents trade mean return for their lower tail on the risky tasks? Trains, evaluates, compares.
 
-  python benchmarks/risk_tradeoff.py --out=benchmarks/results/risk_tradeoff --runs=runs/risk_tradeoff
+  python benchmarks/risk_tradeoff.py          # issue 16's demonstration at the recipe; resumable
 
-For every task x risk spec x seed it trains SDPG with ``launch/run.py`` (a normal run folder under ``--runs``), then
-evaluates the final policy with ``launch/evaluate.py --episodes=100 --risk=cvar0.1``, and writes to ``--out``:
+For every task x agent x risk spec x seed it trains with ``launch/run.py`` (a normal run folder under ``--runs``, the
+recipe's defaults unless ``--sdpg_config`` / ``--d4pg_config`` say otherwise), then evaluates the final policy with
+``launch/evaluate.py --episodes=100 --risk=cvar0.1``, and writes to ``--out``:
 
 - ``runs.csv``: one row per run (mean, CVaR-0.1, min, risky events per episode over the evaluation episodes, and
   the critic's CVaR-0.1 at the initial states against the Monte-Carlo CVaR-0.1 of the discounted returns);
-- ``summary.csv`` / ``summary.md``: per task x risk, mean and std over seeds of those numbers;
-- ``tradeoff.png``: mean return, CVaR-0.1 and risky events per episode, per task and risk spec, seeds as dots;
-- ``learning_curves.png``: evaluation return during training, mean over seeds;
+- ``summary.csv`` / ``summary.md``: per task x agent x risk, mean and std over seeds;
+- ``comparison.csv`` / ``comparison.md``: per task x agent x risk-averse spec x metric (return_mean,
+  return_cvar_0.1, risk_events_per_episode), the difference risk-averse minus neutral (mean over the seeds both
+  have, paired by seed) and its 95% bootstrap interval over seeds (:func:`paired_bootstrap`);
+- ``tradeoff.png``: mean against CVaR-0.1 of each run's evaluation returns, one marker per seed and risk, a panel
+  per task and agent; ``learning_curves.png``: evaluation return during training, mean and range over seeds;
 - each run's ``config.json``, ``eval.csv``, ``learner.csv``, ``eval_report.json`` and ``evaluation/report.json``
   under ``runs/<run name>/``.
 
 Resumable: a run with a final ``eval_report.json`` of the requested length is not trained again, one with
 checkpoints is resumed (``--resume``), and an evaluation already written is reused. Runs go ``--jobs`` at a time.
+The earlier SDPG-only result (before the recipe) is in ``benchmarks/results/risk_tradeoff_before_recipe/``.
 """
 import concurrent.futures
 import json
@@ -25,6 +30,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 from absl import app, flags
 
 from sdpg_control.experiments import sweep
@@ -33,60 +39,106 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 FLAGS = flags.FLAGS
 flags.DEFINE_list("tasks", ["point_mass_risky", "cheetah_run_risky"], "Risky tasks.")
-flags.DEFINE_list("risks", ["neutral", "cvar0.1", "wang-0.75"], "Actor risk specs.")
-flags.DEFINE_list("seeds", ["0", "1", "2"], "Seeds.")
-flags.DEFINE_list("num_steps", ["30000", "30000"], "Training env steps, one per task (or one for all).")
-flags.DEFINE_integer("eval_every", 5000, "Env steps between training-time evaluations (10 episodes each).")
+flags.DEFINE_list("agents", ["sdpg", "d4pg"], "Agents.")
+flags.DEFINE_list("risks", ["neutral", "cvar0.1", "wang-0.75"], "Actor risk specs; the first is the baseline.")
+flags.DEFINE_list("seeds", ["0", "1", "2", "3", "4"], "Seeds.")
+flags.DEFINE_list("num_steps", ["30000", "100000"], "Training frames, one per task (or one for all).")
+flags.DEFINE_integer("eval_every", 10000, "Frames between training-time evaluations (10 episodes each).")
 flags.DEFINE_integer("episodes", 100, "Evaluation episodes per seed of the final policy.")
-flags.DEFINE_string("config", "policy_hidden_sizes=(256,256),critic_hidden_sizes=(256,256),batch_size=128,"
-                    "target_update_tau=0.005", "SDPG config overrides (see the results README for why).")
+flags.DEFINE_string("sdpg_config", "", "SDPG config overrides (launch/run.py --config); empty: the recipe.")
+flags.DEFINE_string("d4pg_config", "", "D4PG config overrides; empty: the recipe.")
 flags.DEFINE_integer("jobs", 2, "Runs at a time.")
-flags.DEFINE_string("runs", "runs/risk_tradeoff", "Where the run folders go.")
+flags.DEFINE_integer("bootstrap", 10000, "Bootstrap resamples of the seeds for the comparison's intervals.")
+flags.DEFINE_string("runs", "runs/risk_tradeoff_recipe", "Where the run folders go.")
 flags.DEFINE_string("out", "benchmarks/results/risk_tradeoff", "Where the results go.")
 flags.DEFINE_bool("train", True, "Train missing runs (False: only collect what is there).")
 
+COMPARED = ["return_mean", "return_cvar_0.1", "risk_events_per_episode"]
+METRICS = ["return_mean", "return_cvar_0.1", "return_min", "risk_events_per_episode", "episodes_with_risk_event",
+           "critic_predicted_cvar_0.1", "monte_carlo_discounted_cvar_0.1"]
 
-def run_name(task, risk_spec, seed):
-  return f"{task}_{risk_spec}_seed{seed}"
+
+def run_name(task, agent, risk_spec, seed):
+  return f"{task}_{agent}_{risk_spec}_seed{seed}"
 
 
-def train_and_evaluate(task, risk_spec, seed, num_steps, log):
+def paired_bootstrap(differences, num_resamples: int = 10000, level: float = 0.95, seed: int = 0):
+  """(mean, low, high): the mean of per-seed differences [S] and its percentile bootstrap interval, resampling the
+  S seeds with replacement ``num_resamples`` times (each resample's mean; the ``(1 - level) / 2`` and
+  ``(1 + level) / 2`` quantiles). One seed gives (d, d, d): no spread to resample."""
+  d = np.asarray(differences, np.float64)
+  if d.ndim != 1 or len(d) == 0:
+    raise ValueError(f"differences must be a non-empty 1-d sequence, got shape {d.shape}")
+  rng = np.random.default_rng(seed)
+  means = d[rng.integers(0, len(d), size=(num_resamples, len(d)))].mean(axis=1)
+  alpha = (1.0 - level) / 2.0
+  return float(d.mean()), float(np.quantile(means, alpha)), float(np.quantile(means, 1.0 - alpha))
+
+
+def compare(rows, baseline: str = "neutral", metrics=COMPARED, num_resamples: int = 10000):
+  """Rows of comparison.csv: for each (task, agent, risk != baseline, metric), risk minus baseline over the seeds
+  that both have, paired by seed (the same seed trains both in the same environment draws)."""
+  out = []
+  keys = sorted({(r["task"], r["agent"], r["risk"]) for r in rows}, key=lambda k: (k[0], k[1], k[2] == baseline))
+  for task, agent, risk_spec in keys:
+    if risk_spec == baseline:
+      continue
+    base = {r["seed"]: r for r in rows if (r["task"], r["agent"], r["risk"]) == (task, agent, baseline)}
+    other = {r["seed"]: r for r in rows if (r["task"], r["agent"], r["risk"]) == (task, agent, risk_spec)}
+    seeds = sorted(set(base) & set(other))
+    if not seeds:
+      continue
+    for metric in metrics:
+      diff, low, high = paired_bootstrap([other[s][metric] - base[s][metric] for s in seeds], num_resamples)
+      out.append({"task": task, "agent": agent, "risk": risk_spec, "metric": metric, "seeds": len(seeds),
+                  "baseline_mean": float(np.mean([base[s][metric] for s in seeds])),
+                  "risk_mean": float(np.mean([other[s][metric] for s in seeds])),
+                  "difference": diff, "ci_low": low, "ci_high": high,
+                  "excludes_zero": bool(low > 0.0 or high < 0.0)})
+  return out
+
+
+def train_and_evaluate(task, agent, risk_spec, seed, num_steps, log):
   """Trains (or resumes) one run and evaluates it; returns its run folder."""
-  workdir = os.path.join(FLAGS.runs, run_name(task, risk_spec, seed))
+  name = run_name(task, agent, risk_spec, seed)
+  workdir = os.path.join(FLAGS.runs, name)
   python = sys.executable
   if FLAGS.train and sweep.finished_steps(workdir) < num_steps:
     command = [python, os.path.join(ROOT, "launch/run.py"), f"--workdir={workdir}", f"--num_steps={num_steps}"]
     if sweep.has_checkpoint(workdir):
       command.append("--resume")
     else:
-      command += [f"--task={task}", f"--risk={risk_spec}", f"--seed={seed}", "--agent=sdpg",
-                  f"--eval_every={FLAGS.eval_every}", "--eval_episodes=10", "--checkpoint_every=10000",
-                  f"--config={FLAGS.config}"]
+      overrides = FLAGS.sdpg_config if agent == "sdpg" else FLAGS.d4pg_config
+      command += [f"--task={task}", f"--risk={risk_spec}", f"--seed={seed}", f"--agent={agent}",
+                  f"--eval_every={FLAGS.eval_every}", "--eval_episodes=10", "--checkpoint_every=10000"]
+      command += [f"--config={overrides}"] if overrides else []
     log(" ".join(command))
-    with open(os.path.join(FLAGS.runs, run_name(task, risk_spec, seed) + ".log"), "a") as out:
+    with open(os.path.join(FLAGS.runs, name + ".log"), "a") as out:
       subprocess.run(command, check=True, stdout=out, stderr=subprocess.STDOUT)
   report_path = os.path.join(workdir, "evaluation", "report.json")
   fresh = os.path.exists(report_path) and os.path.getmtime(report_path) >= os.path.getmtime(
       os.path.join(workdir, "eval_report.json"))
   if fresh:
     with open(report_path) as f:
-      fresh = "predicted_cvar0.1" in json.load(f)["critic"]
+      report = json.load(f)
+    fresh = "predicted_cvar0.1" in report["critic"] and report["num_episodes"] == FLAGS.episodes
   if os.path.exists(os.path.join(workdir, "eval_report.json")) and not fresh:
     command = [python, os.path.join(ROOT, "launch/evaluate.py"), f"--workdir={workdir}",
                f"--episodes={FLAGS.episodes}", f"--seed={1000 + int(seed)}", "--risk=cvar0.1"]
     log(" ".join(command))
-    with open(os.path.join(FLAGS.runs, run_name(task, risk_spec, seed) + ".log"), "a") as out:
+    with open(os.path.join(FLAGS.runs, name + ".log"), "a") as out:
       subprocess.run(command, check=True, stdout=out, stderr=subprocess.STDOUT)
   return workdir
 
 
-def collect(task, risk_spec, seed, workdir):
+def collect(task, agent, risk_spec, seed, workdir):
   with open(os.path.join(workdir, "evaluation", "report.json")) as f:
     report = json.load(f)
   stats, events = report["stats"], report.get("risk_events", {})
-  return {"task": task, "risk": risk_spec, "seed": int(seed), "env_steps": sweep.finished_steps(workdir),
-          "episodes": report["num_episodes"], "return_mean": stats["mean"]["value"],
-          "return_cvar_0.1": stats["cvar_0.1"]["value"], "return_min": stats["min"]["value"],
+  return {"task": task, "agent": agent, "risk": risk_spec, "seed": int(seed),
+          "env_steps": sweep.finished_steps(workdir), "episodes": report["num_episodes"],
+          "return_mean": stats["mean"]["value"], "return_cvar_0.1": stats["cvar_0.1"]["value"],
+          "return_min": stats["min"]["value"],
           "risk_events_per_episode": events.get("per_episode_mean", float("nan")),
           "episodes_with_risk_event": events.get("episodes_with_any", float("nan")),
           # The critic's view at the initial states, against the Monte-Carlo discounted returns from them.
@@ -94,79 +146,83 @@ def collect(task, risk_spec, seed, workdir):
           "monte_carlo_discounted_cvar_0.1": report["critic"]["monte_carlo_cvar0.1"]}
 
 
-METRICS = ["return_mean", "return_cvar_0.1", "return_min", "risk_events_per_episode", "episodes_with_risk_event",
-           "critic_predicted_cvar_0.1", "monte_carlo_discounted_cvar_0.1"]
-
-
 def summarise(rows):
-  import numpy as np
   summary = []
-  for task in FLAGS.tasks:
-    for risk_spec in FLAGS.risks:
-      group = [r for r in rows if r["task"] == task and r["risk"] == risk_spec]
-      if not group:
-        continue
-      entry = {"task": task, "risk": risk_spec, "seeds": len(group), "env_steps": group[0]["env_steps"]}
-      for metric in METRICS:
-        values = np.array([r[metric] for r in group], np.float64)
-        entry[f"{metric}_mean"] = float(values.mean())
-        entry[f"{metric}_std"] = float(values.std(ddof=1)) if len(values) > 1 else 0.0
-      summary.append(entry)
+  for key in sorted({(r["task"], r["agent"], r["risk"]) for r in rows}):
+    group = [r for r in rows if (r["task"], r["agent"], r["risk"]) == key]
+    entry = {"task": key[0], "agent": key[1], "risk": key[2], "seeds": len(group), "env_steps": group[0]["env_steps"]}
+    for metric in METRICS:
+      values = np.array([r[metric] for r in group], np.float64)
+      entry[f"{metric}_mean"] = float(values.mean())
+      entry[f"{metric}_std"] = float(values.std(ddof=1)) if len(values) > 1 else 0.0
+    summary.append(entry)
   return summary
 
 
-def write_markdown(path, summary):
-  lines = ["| task | risk | seeds | env steps | mean return | CVaR-0.1 | min | risky events / episode | "
+def summary_markdown(summary) -> str:
+  lines = ["| task | agent | risk | seeds | frames | mean return | CVaR-0.1 | min | risky events / episode | "
            "episodes with an event | critic's CVaR-0.1 at s_0 | Monte-Carlo discounted CVaR-0.1 |",
-           "|---|---|---|---|---|---|---|---|---|---|---|"]
+           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
   for s in summary:
     cell = lambda m, fmt: f"{s[m + '_mean']:{fmt}} ± {s[m + '_std']:{fmt}}"
-    lines.append(f"| {s['task']} | {s['risk']} | {s['seeds']} | {s['env_steps']} | {cell('return_mean', '.1f')} | "
-                 f"{cell('return_cvar_0.1', '.1f')} | {cell('return_min', '.1f')} | "
+    lines.append(f"| {s['task']} | {s['agent']} | {s['risk']} | {s['seeds']} | {s['env_steps']} | "
+                 f"{cell('return_mean', '.1f')} | {cell('return_cvar_0.1', '.1f')} | {cell('return_min', '.1f')} | "
                  f"{cell('risk_events_per_episode', '.2f')} | {cell('episodes_with_risk_event', '.2f')} | "
                  f"{cell('critic_predicted_cvar_0.1', '.1f')} | {cell('monte_carlo_discounted_cvar_0.1', '.1f')} |")
-  sweep.atomic_write(path, "\n".join(lines) + "\n")
+  return "\n".join(lines) + "\n"
+
+
+def comparison_markdown(comparison) -> str:
+  lines = ["| task | agent | risk | metric | seeds | neutral | risk-averse | difference | 95% interval |",
+           "|---|---|---|---|---|---|---|---|---|"]
+  for c in comparison:
+    mark = " *" if c["excludes_zero"] else ""
+    lines.append(f"| {c['task']} | {c['agent']} | {c['risk']} | {c['metric']} | {c['seeds']} | "
+                 f"{c['baseline_mean']:.2f} | {c['risk_mean']:.2f} | {c['difference']:+.2f}{mark} | "
+                 f"[{c['ci_low']:+.2f}, {c['ci_high']:+.2f}] |")
+  return "\n".join(lines) + "\n\n(* the interval excludes 0; paired by seed, percentile bootstrap over seeds)\n"
 
 
 def plot(rows, out):
   import matplotlib
   matplotlib.use("Agg")
   import matplotlib.pyplot as plt
-  import numpy as np
   tasks = [t for t in FLAGS.tasks if any(r["task"] == t for r in rows)]
-  panels = [("return_mean", "mean return"), ("return_cvar_0.1", "CVaR-0.1 of return"),
-            ("risk_events_per_episode", "risky events / episode")]
-  fig, axes = plt.subplots(len(tasks), len(panels), figsize=(4 * len(panels), 3.2 * len(tasks)), squeeze=False)
+  agents = [a for a in FLAGS.agents if any(r["agent"] == a for r in rows)]
+  markers = "osD^vP*Xhp"
+  fig, axes = plt.subplots(len(tasks), len(agents), figsize=(4.5 * len(agents), 3.6 * len(tasks)), squeeze=False)
   for i, task in enumerate(tasks):
-    for j, (metric, label) in enumerate(panels):
+    for j, agent in enumerate(agents):
       ax = axes[i, j]
       for k, risk_spec in enumerate(FLAGS.risks):
-        values = [r[metric] for r in rows if r["task"] == task and r["risk"] == risk_spec]
-        if values:
-          ax.bar(k, np.mean(values), color=f"C{k}", alpha=0.6)
-          ax.scatter(np.full(len(values), k), values, color="k", s=12, zorder=3)
-      ax.set_xticks(range(len(FLAGS.risks)), FLAGS.risks)
-      ax.set_title(f"{task}: {label}", fontsize=9)
+        group = [r for r in rows if (r["task"], r["agent"], r["risk"]) == (task, agent, risk_spec)]
+        for r in group:
+          ax.scatter(r["return_mean"], r["return_cvar_0.1"], color=f"C{k}", marker=markers[r["seed"] % 10], s=30,
+                     label=risk_spec if r is group[0] else None)
+      ax.set_xlabel("mean return (100 episodes)")
+      ax.set_ylabel("CVaR-0.1 of return")
+      ax.set_title(f"{task}, {agent} (marker: seed)", fontsize=9)
+      ax.legend(fontsize=8)
   fig.tight_layout()
   fig.savefig(os.path.join(out, "tradeoff.png"), dpi=100)
   plt.close(fig)
 
-  fig, axes = plt.subplots(1, len(tasks), figsize=(5 * len(tasks), 3.5), squeeze=False)
+  fig, axes = plt.subplots(len(tasks), len(agents), figsize=(4.5 * len(agents), 3.3 * len(tasks)), squeeze=False)
   for i, task in enumerate(tasks):
-    ax = axes[0, i]
-    for k, risk_spec in enumerate(FLAGS.risks):
-      folders = [os.path.join(out, "runs", run_name(task, risk_spec, seed)) for seed in FLAGS.seeds]
-      curves = [sweep.read_curve(f) for f in folders if os.path.exists(os.path.join(f, "eval.csv"))]
-      if curves:
-        n = min(len(c[0]) for c in curves)
-        steps = curves[0][0][:n]
-        values = np.stack([c[1][:n] for c in curves])
-        ax.plot(steps, values.mean(0), color=f"C{k}", label=risk_spec)
-        ax.fill_between(steps, values.min(0), values.max(0), color=f"C{k}", alpha=0.15)
-    ax.set_xlabel("environment steps")
-    ax.set_ylabel("evaluation return (10 episodes)")
-    ax.set_title(task)
-    ax.legend()
+    for j, agent in enumerate(agents):
+      ax = axes[i, j]
+      for k, risk_spec in enumerate(FLAGS.risks):
+        folders = [os.path.join(out, "runs", run_name(task, agent, risk_spec, s)) for s in FLAGS.seeds]
+        curves = [sweep.read_curve(f) for f in folders if os.path.exists(os.path.join(f, "eval.csv"))]
+        if curves:
+          n = min(len(c[0]) for c in curves)
+          steps, values = curves[0][0][:n], np.stack([c[1][:n] for c in curves])
+          ax.plot(steps, values.mean(0), color=f"C{k}", label=risk_spec)
+          ax.fill_between(steps, values.min(0), values.max(0), color=f"C{k}", alpha=0.15)
+      ax.set_xlabel("frames")
+      ax.set_ylabel("evaluation return (10 episodes)")
+      ax.set_title(f"{task}, {agent}", fontsize=9)
+      ax.legend(fontsize=8)
   fig.tight_layout()
   fig.savefig(os.path.join(out, "learning_curves.png"), dpi=100)
   plt.close(fig)
@@ -179,6 +235,9 @@ def main(argv):
     steps = steps * len(FLAGS.tasks)
   if len(steps) != len(FLAGS.tasks):
     raise app.UsageError(f"--num_steps has {len(steps)} values for {len(FLAGS.tasks)} tasks")
+  unknown = sorted(set(FLAGS.agents) - {"sdpg", "d4pg"})
+  if unknown:
+    raise app.UsageError(f"--agents: unknown {unknown}; allowed: sdpg, d4pg")
   os.makedirs(FLAGS.runs, exist_ok=True)
   os.makedirs(FLAGS.out, exist_ok=True)
   start = time.time()
@@ -186,8 +245,9 @@ def main(argv):
   def log(message):
     print(f"[{time.time() - start:7.0f} s] {message}", flush=True)
 
-  jobs = [(task, risk_spec, seed, n) for task, n in zip(FLAGS.tasks, steps)
-          for seed in FLAGS.seeds for risk_spec in FLAGS.risks]
+  # Seed-major, so that a stopped sweep has whole seeds of every arm to compare.
+  jobs = [(task, agent, risk_spec, seed, n) for seed in FLAGS.seeds for task, n in zip(FLAGS.tasks, steps)
+          for agent in FLAGS.agents for risk_spec in FLAGS.risks]
   done = {}
   with concurrent.futures.ThreadPoolExecutor(FLAGS.jobs) as pool:
     futures = {pool.submit(train_and_evaluate, *job, log): job for job in jobs}
@@ -195,17 +255,17 @@ def main(argv):
       job = futures[future]
       try:
         done[job] = future.result()
-        log(f"done {run_name(*job[:3])}")
+        log(f"done {run_name(*job[:4])}")
       except subprocess.CalledProcessError as e:
-        log(f"FAILED {run_name(*job[:3])}: {e} (see {FLAGS.runs}/{run_name(*job[:3])}.log)")
+        log(f"FAILED {run_name(*job[:4])}: {e} (see {FLAGS.runs}/{run_name(*job[:4])}.log)")
   rows = []
   for job in jobs:
     if job not in done or not os.path.exists(os.path.join(done[job], "evaluation", "report.json")):
       continue
-    task, risk_spec, seed, _ = job
+    task, agent, risk_spec, seed, _ = job
     workdir = done[job]
-    rows.append(collect(task, risk_spec, seed, workdir))
-    target = os.path.join(FLAGS.out, "runs", run_name(task, risk_spec, seed))
+    rows.append(collect(task, agent, risk_spec, seed, workdir))
+    target = os.path.join(FLAGS.out, "runs", run_name(task, agent, risk_spec, seed))
     os.makedirs(os.path.join(target, "evaluation"), exist_ok=True)
     for name in ["config.json", "eval.csv", "learner.csv", "eval_report.json",
                  os.path.join("evaluation", "report.json")]:
@@ -216,15 +276,18 @@ def main(argv):
   sweep.write_csv(os.path.join(FLAGS.out, "runs.csv"), rows)
   summary = summarise(rows)
   sweep.write_csv(os.path.join(FLAGS.out, "summary.csv"), summary)
-  write_markdown(os.path.join(FLAGS.out, "summary.md"), summary)
+  sweep.atomic_write(os.path.join(FLAGS.out, "summary.md"), summary_markdown(summary))
+  comparison = compare(rows, FLAGS.risks[0], num_resamples=FLAGS.bootstrap)
+  if comparison:
+    sweep.write_csv(os.path.join(FLAGS.out, "comparison.csv"), comparison)
+    sweep.atomic_write(os.path.join(FLAGS.out, "comparison.md"), comparison_markdown(comparison))
   plot(rows, FLAGS.out)
-  with open(os.path.join(FLAGS.out, "settings.json"), "w") as f:
-    import jax
-    json.dump({"command": " ".join(["python"] + sys.argv), "tasks": FLAGS.tasks, "risks": FLAGS.risks,
-               "seeds": FLAGS.seeds, "num_steps": steps, "config": FLAGS.config, "episodes": FLAGS.episodes,
-               "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, {platform.platform()}",
-               "python": platform.python_version(), "jax": jax.__version__,
-               "date": time.strftime("%Y-%m-%d")}, f, indent=2)
+  import jax
+  sweep.atomic_write(os.path.join(FLAGS.out, "settings.json"), json.dumps(
+      {"command": " ".join(["python"] + sys.argv), "tasks": FLAGS.tasks, "agents": FLAGS.agents, "risks": FLAGS.risks,
+       "seeds": FLAGS.seeds, "num_steps": steps, "sdpg_config": FLAGS.sdpg_config, "d4pg_config": FLAGS.d4pg_config,
+       "episodes": FLAGS.episodes, "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, {platform.platform()}",
+       "python": platform.python_version(), "jax": jax.__version__, "date": time.strftime("%Y-%m-%d")}, indent=2))
   log(f"wrote {FLAGS.out}")
 
 
