@@ -87,8 +87,8 @@ def main(argv):
   del argv
   import ray
   import jax
-  ray.init(include_dashboard=False, log_to_driver=False, logging_level="ERROR",
-           num_cpus=max(os.cpu_count(), max(int(n) for n in FLAGS.num_actors)),
+  from sdpg_control.experiments import local_ray
+  local_ray.init(num_cpus=max(os.cpu_count(), max(int(n) for n in FLAGS.num_actors)),
            runtime_env={"env_vars": {"MUJOCO_GL": "disable", "JAX_PLATFORMS": "cpu"}})
   results = {"in_process_acting": _in_process_acting(), "chunks": [], "collect": [], "learn": []}
   print(f"in-process acting: {results['in_process_acting']['env_steps_per_second']:.0f} env steps/s", flush=True)

@@ -173,10 +173,10 @@ def main(argv):
   import risk
 
   if FLAGS.num_actors > 0:
-    import ray
+    from sdpg_control.experiments import local_ray
     from sdpg_control.experiments.distributed import DistributedExperiment
     if FLAGS.ray_address:
-      ray.init(address=FLAGS.ray_address, include_dashboard=False, log_to_driver=False, logging_level="ERROR")
+      local_ray.init(address=FLAGS.ray_address)
     experiment = DistributedExperiment(experiment_config, builder_factory, workdir, FLAGS.num_actors,
                                        FLAGS.actor_chunk_size, FLAGS.actor_refresh_every)
   else:

@@ -13,16 +13,15 @@ pytestmark = pytest.mark.xdist_group("ray")
 import agents  # noqa: E402
 from agents.sdpg import SDPGConfig  # noqa: E402
 from sdpg_control.experiments import ExperimentConfig  # noqa: E402
-from sdpg_control.experiments import sweep  # noqa: E402
+from sdpg_control.experiments import local_ray, sweep  # noqa: E402
 from sdpg_control.experiments.distributed import DistributedExperiment  # noqa: E402
 
 TINY = SDPGConfig(batch_size=16, num_samples=5, critic_hidden_sizes=(16, 16), policy_hidden_sizes=(16,))
 
 
 @pytest.fixture(scope="module", autouse=True)
-def local_ray():
-  ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, logging_level="ERROR",
-           runtime_env={"env_vars": {"MUJOCO_GL": "disable", "JAX_PLATFORMS": "cpu"}})
+def ray_cluster():
+  local_ray.init(num_cpus=2, runtime_env={"env_vars": {"MUJOCO_GL": "disable", "JAX_PLATFORMS": "cpu"}})
   yield
   ray.shutdown()
 
@@ -84,3 +83,12 @@ def test_sweep_reports_a_failed_trial_and_finishes_the_others(tmp_path):
 def dataclass_replace(config, **changes):
   import dataclasses
   return dataclasses.replace(config, **changes)
+
+
+def test_ray_workers_run_at_niceness_zero():
+  """Ray's default worker niceness 15 starves the trials beside any busy process (local_ray's docstring)."""
+  @ray.remote
+  def niceness():
+    return os.nice(0)
+
+  assert ray.get(niceness.remote()) == 0

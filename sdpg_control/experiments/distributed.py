@@ -24,6 +24,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from sdpg_control import actors, conditioning, core, envs, specs, types
+from sdpg_control.experiments import local_ray
 from sdpg_control.experiments.builder import AgentBuilder
 from sdpg_control.experiments.config import ExperimentConfig
 from sdpg_control.experiments.run_experiment import DivergenceError, Experiment
@@ -133,8 +134,7 @@ class DistributedExperiment(Experiment):
   def run(self) -> dict:
     import ray
     if not ray.is_initialized():
-      ray.init(include_dashboard=False, log_to_driver=False, logging_level="ERROR",
-               num_cpus=max(os.cpu_count() or 1, self.num_actors + 1))
+      local_ray.init(num_cpus=max(os.cpu_count() or 1, self.num_actors + 1))
     config = self.config
     total = config.num_steps
     self.workers = [self._start_worker(i) for i in range(self.num_actors)]

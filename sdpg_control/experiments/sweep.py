@@ -24,6 +24,7 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 
+from sdpg_control.experiments import local_ray
 from sdpg_control.experiments.builder import AgentBuilder
 from sdpg_control.experiments.config import ExperimentConfig
 
@@ -112,7 +113,7 @@ def run_sweep(trials: Sequence[Trial], address: Optional[str] = None, num_cpus: 
     return results
   if not ray.is_initialized():
     kwargs = {"address": address} if address else {"num_cpus": num_cpus}
-    ray.init(include_dashboard=False, log_to_driver=False, logging_level="ERROR", **kwargs)
+    local_ray.init(**kwargs)
   remote = ray.remote(num_cpus=1, max_retries=0)(run_trial)
   pending = {}
   for trial in todo:
