@@ -70,30 +70,10 @@ def main(argv):
     fail(str(e))
   train_measure = risk.parse(saved["risk"])
   conditioned = isinstance(train_measure, risk.RiskRange)
-  level, levels = None, []
-  if conditioned:
-    level = train_measure.high
-    if extra is not None:
-      if not isinstance(extra, risk.RiskMeasure) or extra.name != train_measure.name:
-        fail(f"--risk={FLAGS.risk}: this actor was trained on the range {train_measure}; give a level of it, e.g. "
-             f"--risk={train_measure.name}{train_measure.low!r}")
-      if not train_measure.contains(extra.param):
-        fail(f"--risk={FLAGS.risk}: level {extra.param!r} is outside the trained range {train_measure} "
-             f"({train_measure.low!r} to {train_measure.high!r})")
-      level, extra = extra.param, None
-  if FLAGS.risk_levels:
-    if not conditioned:
-      fail(f"--risk_levels needs a run trained with a risk range (e.g. --risk=cvar:0.05..1); this run has "
-           f"--risk={train_measure}")
-    for text in FLAGS.risk_levels:
-      try:
-        value = float(text)
-      except ValueError:
-        fail(f"--risk_levels: {text!r} is not a number")
-      if not train_measure.contains(value):
-        fail(f"--risk_levels: level {value!r} is outside the trained range {train_measure} "
-             f"({train_measure.low!r} to {train_measure.high!r})")
-      levels.append(value)
+  try:
+    level, extra, levels = conditioning.evaluation_levels(train_measure, extra, FLAGS.risk_levels or ())
+  except ValueError as e:
+    fail(str(e))
   task = FLAGS.task or exp["task"]
 
   def environment(name, seed, at_level):

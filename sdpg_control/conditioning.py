@@ -15,7 +15,7 @@ in [-1, 1]:
 A fixed risk measure (``risk.RiskMeasure``) passes through every function here unchanged, so an agent's code has one
 path for both.
 """
-from typing import Optional
+from typing import Optional, Sequence
 
 import dm_env
 import numpy as np
@@ -24,6 +24,41 @@ from dm_env import specs
 from risk import RiskRange
 from sdpg_control import types
 from sdpg_control.envs import wrappers
+
+
+def evaluation_levels(trained, extra, risk_levels: Sequence[str] = ()):
+  """What ``launch/evaluate.py`` evaluates a run trained with ``trained`` (a RiskMeasure or a RiskRange) at:
+  ``(level, extra, levels)``: the conditioned actor's level (the range's upper end unless ``extra``, a parsed
+  ``--risk``, names a level of the range; None for a fixed-level run), the extra measure to report (None when it
+  became the level) and the ``--risk_levels`` values as floats. ValueError names a level outside the trained range,
+  another measure than the range's, a non-number, or levels for a run without a range."""
+  from risk import RiskMeasure
+  level, levels = None, []
+  conditioned = is_conditioned(trained)
+  if conditioned:
+    level = trained.high
+    if extra is not None:
+      if not isinstance(extra, RiskMeasure) or extra.name != trained.name:
+        raise ValueError(f"--risk={extra}: this actor was trained on the range {trained}; give a level of it, e.g. "
+                         f"--risk={trained.name}{trained.low!r}")
+      if not trained.contains(extra.param):
+        raise ValueError(f"--risk={extra}: level {extra.param!r} is outside the trained range {trained} "
+                         f"({trained.low!r} to {trained.high!r})")
+      level, extra = extra.param, None
+  if risk_levels:
+    if not conditioned:
+      raise ValueError(f"--risk_levels needs a run trained with a risk range (e.g. --risk=cvar:0.05..1); this run "
+                       f"has --risk={trained}")
+    for text in risk_levels:
+      try:
+        value = float(text)
+      except ValueError:
+        raise ValueError(f"--risk_levels: {text!r} is not a number") from None
+      if not trained.contains(value):
+        raise ValueError(f"--risk_levels: level {value!r} is outside the trained range {trained} "
+                         f"({trained.low!r} to {trained.high!r})")
+      levels.append(value)
+  return level, extra, levels
 
 
 def is_conditioned(measure) -> bool:

@@ -2,6 +2,7 @@
 import io
 import json
 import os
+import re
 import signal
 import struct
 import subprocess
@@ -16,7 +17,8 @@ import pytest
 import agents
 from agents.d4pg import D4PGConfig
 from agents.sdpg import SDPGConfig
-from sdpg_control import checkpointing, rendering
+import risk
+from sdpg_control import checkpointing, conditioning, rendering
 from sdpg_control.experiments import Experiment, ExperimentConfig
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -270,15 +272,30 @@ def test_conditioned_actor_run_evaluate_at_levels_and_refusals(tmp_path):
   assert rows[0].startswith("level,return_mean,return_cvar_0.1,risk_events_per_episode,predicted_mean,predicted_risk")
   assert [float(r.split(",")[0]) for r in rows[1:]] == [0.05, 0.5, 1.0]
   assert (workdir / "evaluation" / "risk_levels.png").exists()
-  for args, message in ((["--risk=cvar0.01"], "level 0.01 is outside the trained range cvar:0.05..1.0"),
-                        (["--risk=wang-0.5"], "trained on the range cvar:0.05..1.0"),
-                        (["--risk_levels=0.5,2"], "level 2.0 is outside the trained range")):
-    out = tmp_path / "refused"
-    result = run("evaluate.py", f"--workdir={workdir}", "--episodes=1", f"--out={out}", *args, cwd=tmp_path)
-    assert result.returncode == 2 and message in result.stderr, result.stderr[-2000:]
-    assert not out.exists()  # nothing written
+  # A refused level exits 2 and writes nothing (the other refusals: test_evaluation_levels_refusals, in-process).
+  out = tmp_path / "refused"
+  result = run("evaluate.py", f"--workdir={workdir}", "--episodes=1", f"--out={out}", "--risk=cvar0.01", cwd=tmp_path)
+  assert result.returncode == 2, result.stderr[-2000:]
+  assert "level 0.01 is outside the trained range cvar:0.05..1.0" in result.stderr and not out.exists()
   # --resume keeps the range (and a larger --num_steps extends the run)
   result = run("run.py", "--resume", f"--workdir={workdir}", "--num_steps=400", cwd=tmp_path)
   assert result.returncode == 0, result.stderr[-3000:]
   assert json.loads((workdir / "config.json").read_text())["risk"] == "cvar:0.05..1.0"
   assert json.loads((workdir / "eval_report.json").read_text())["env_steps"] == 400
+
+
+def test_evaluation_levels_and_refusals():
+  """launch/evaluate.py's choice of levels (conditioning.evaluation_levels), and what it refuses with exit 2."""
+  trained = risk.parse("cvar:0.05..1")
+  assert conditioning.evaluation_levels(trained, None) == (1.0, None, [])         # the range's upper end
+  assert conditioning.evaluation_levels(trained, risk.parse("cvar0.1"), ["0.05", "1"]) == (0.1, None, [0.05, 1.0])
+  fixed = risk.parse("cvar0.25")
+  level, extra, levels = conditioning.evaluation_levels(fixed, risk.parse("wang-0.5"))
+  assert level is None and str(extra) == "wang-0.5" and levels == []            # a fixed run reports the extra measure
+  for args, message in (((trained, risk.parse("cvar0.01")), "level 0.01 is outside the trained range cvar:0.05..1.0"),
+                        ((trained, risk.parse("wang-0.5")), "trained on the range cvar:0.05..1.0"),
+                        ((trained, None, ["0.5", "2"]), "level 2.0 is outside the trained range"),
+                        ((trained, None, ["x"]), "'x' is not a number"),
+                        ((fixed, None, ["0.5"]), "needs a run trained with a risk range")):
+    with pytest.raises(ValueError, match=re.escape(message)):
+      conditioning.evaluation_levels(*args)
