@@ -5,8 +5,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PYTHON="${PYTHON:-python3}"
-# pip byte-compiles what it installs on one core; into a fresh .venv, compileall does it on every core instead (a
-# fresh install on the 2-core machine: 2m37s with pip's compile, 1m09s + 45 s without it and compileall after).
+# pip byte-compiles what it installs on one core; into a fresh .venv, compileall does it on every core instead (fresh
+# installs on the 2-core machine, alternating: 146 s with pip's compile, 125 s this way).
 fresh=0
 compile=()
 if [ ! -x .venv/bin/python ]; then
