@@ -17,11 +17,18 @@ recipe's defaults unless ``--sdpg_config`` / ``--d4pg_config`` say otherwise), t
 - each run's ``config.json``, ``eval.csv``, ``learner.csv``, ``eval_report.json`` and ``evaluation/report.json``
   under ``runs/<run name>/``.
 
+A risk range among ``--risks`` (issue 17: one actor conditioned on the level, e.g. ``cvar:0.05..1``) is evaluated at
+each of ``--levels`` (``evaluate.py --risk_levels``, the same 100 episodes per level) and gives one row per level,
+named ``<range>@<level>``, compared with the neutral arm like any other. Issue 17's comparison:
+
+  python benchmarks/risk_tradeoff.py --risks=neutral,cvar0.1,cvar0.25,cvar:0.05..1 --levels=0.1,0.25,1
+
 Resumable: a run with a final ``eval_report.json`` of the requested length is not trained again, one with
 checkpoints is resumed (``--resume``), and an evaluation already written is reused. Runs go ``--jobs`` at a time.
 The earlier SDPG-only result (before the recipe) is in ``benchmarks/results/risk_tradeoff_before_recipe/``.
 """
 import concurrent.futures
+import csv
 import json
 import os
 import platform
@@ -47,6 +54,7 @@ flags.DEFINE_integer("eval_every", 10000, "Frames between training-time evaluati
 flags.DEFINE_integer("episodes", 100, "Evaluation episodes per seed of the final policy.")
 flags.DEFINE_string("sdpg_config", "", "SDPG config overrides (launch/run.py --config); empty: the recipe.")
 flags.DEFINE_string("d4pg_config", "", "D4PG config overrides; empty: the recipe.")
+flags.DEFINE_list("levels", ["0.1", "0.25", "1"], "Levels at which a risk range's conditioned actor is evaluated.")
 flags.DEFINE_integer("jobs", 2, "Runs at a time.")
 flags.DEFINE_integer("bootstrap", 10000, "Bootstrap resamples of the seeds for the comparison's intervals.")
 flags.DEFINE_string("runs", "runs/risk_tradeoff_recipe", "Where the run folders go.")
@@ -56,6 +64,20 @@ flags.DEFINE_bool("train", True, "Train missing runs (False: only collect what i
 COMPARED = ["return_mean", "return_cvar_0.1", "risk_events_per_episode"]
 METRICS = ["return_mean", "return_cvar_0.1", "return_min", "risk_events_per_episode", "episodes_with_risk_event",
            "critic_predicted_cvar_0.1", "monte_carlo_discounted_cvar_0.1"]
+
+
+def _read_csv(path):
+  with open(path, newline="") as f:
+    return list(csv.DictReader(f))
+
+
+def is_range(risk_spec: str) -> bool:
+  return ".." in risk_spec
+
+
+def level_spec(risk_spec: str, level: str) -> str:
+  """``cvar:0.05..1`` at level ``0.1`` -> ``cvar0.1`` (the fixed measure the conditioned actor then maximises)."""
+  return f"{risk_spec.split(':', 1)[0]}{level}"
 
 
 def run_name(task, agent, risk_spec, seed):
@@ -122,9 +144,16 @@ def train_and_evaluate(task, agent, risk_spec, seed, num_steps, log):
     with open(report_path) as f:
       report = json.load(f)
     fresh = "predicted_cvar0.1" in report["critic"] and report["num_episodes"] == FLAGS.episodes
+    if is_range(risk_spec):
+      levels_path = os.path.join(workdir, "evaluation", "risk_levels.csv")
+      fresh = fresh and os.path.exists(levels_path) and sorted(
+          float(r["level"]) for r in _read_csv(levels_path)) == sorted(float(v) for v in FLAGS.levels)
   if os.path.exists(os.path.join(workdir, "eval_report.json")) and not fresh:
     command = [python, os.path.join(ROOT, "launch/evaluate.py"), f"--workdir={workdir}",
-               f"--episodes={FLAGS.episodes}", f"--seed={1000 + int(seed)}", "--risk=cvar0.1"]
+               f"--episodes={FLAGS.episodes}", f"--seed={1000 + int(seed)}"]
+    # A conditioned actor: its report at the range's name at level 0.1 (there cvar0.1) and every --levels value.
+    command += ([f"--risk={level_spec(risk_spec, '0.1')}", f"--risk_levels={','.join(FLAGS.levels)}"]
+                if is_range(risk_spec) else ["--risk=cvar0.1"])
     log(" ".join(command))
     with open(os.path.join(FLAGS.runs, name + ".log"), "a") as out:
       subprocess.run(command, check=True, stdout=out, stderr=subprocess.STDOUT)
@@ -132,10 +161,25 @@ def train_and_evaluate(task, agent, risk_spec, seed, num_steps, log):
 
 
 def collect(task, agent, risk_spec, seed, workdir):
+  """The run's rows: one for a fixed level, one per ``--levels`` value (``<range>@<level>``) for a risk range."""
   with open(os.path.join(workdir, "evaluation", "report.json")) as f:
     report = json.load(f)
+  if is_range(risk_spec):
+    nan = float("nan")
+    rows = []
+    for r in _read_csv(os.path.join(workdir, "evaluation", "risk_levels.csv")):
+      level = float(r["level"])
+      at_cvar_01 = risk_spec.startswith("cvar") and level == 0.1   # the critic columns are CVaR-0.1's
+      rows.append({"task": task, "agent": agent, "risk": f"{risk_spec}@{level:g}", "seed": int(seed),
+                   "env_steps": sweep.finished_steps(workdir), "episodes": report["num_episodes"],
+                   "return_mean": float(r["return_mean"]), "return_cvar_0.1": float(r["return_cvar_0.1"]),
+                   "return_min": nan, "risk_events_per_episode": float(r["risk_events_per_episode"]),
+                   "episodes_with_risk_event": nan,
+                   "critic_predicted_cvar_0.1": float(r["predicted_risk"]) if at_cvar_01 else nan,
+                   "monte_carlo_discounted_cvar_0.1": float(r["monte_carlo_risk"]) if at_cvar_01 else nan})
+    return rows
   stats, events = report["stats"], report.get("risk_events", {})
-  return {"task": task, "agent": agent, "risk": risk_spec, "seed": int(seed),
+  return [{"task": task, "agent": agent, "risk": risk_spec, "seed": int(seed),
           "env_steps": sweep.finished_steps(workdir), "episodes": report["num_episodes"],
           "return_mean": stats["mean"]["value"], "return_cvar_0.1": stats["cvar_0.1"]["value"],
           "return_min": stats["min"]["value"],
@@ -143,7 +187,7 @@ def collect(task, agent, risk_spec, seed, workdir):
           "episodes_with_risk_event": events.get("episodes_with_any", float("nan")),
           # The critic's view at the initial states, against the Monte-Carlo discounted returns from them.
           "critic_predicted_cvar_0.1": report["critic"]["predicted_cvar0.1"],
-          "monte_carlo_discounted_cvar_0.1": report["critic"]["monte_carlo_cvar0.1"]}
+          "monte_carlo_discounted_cvar_0.1": report["critic"]["monte_carlo_cvar0.1"]}]
 
 
 def summarise(rows):
@@ -194,11 +238,12 @@ def plot(rows, out):
   for i, task in enumerate(tasks):
     for j, agent in enumerate(agents):
       ax = axes[i, j]
-      for k, risk_spec in enumerate(FLAGS.risks):
-        group = [r for r in rows if (r["task"], r["agent"], r["risk"]) == (task, agent, risk_spec)]
+      labels = list(dict.fromkeys(r["risk"] for r in rows))   # fixed specs and <range>@<level>, in order
+      for k, label in enumerate(labels):
+        group = [r for r in rows if (r["task"], r["agent"], r["risk"]) == (task, agent, label)]
         for r in group:
           ax.scatter(r["return_mean"], r["return_cvar_0.1"], color=f"C{k}", marker=markers[r["seed"] % 10], s=30,
-                     label=risk_spec if r is group[0] else None)
+                     label=label if r is group[0] else None)
       ax.set_xlabel("mean return (100 episodes)")
       ax.set_ylabel("CVaR-0.1 of return")
       ax.set_title(f"{task}, {agent} (marker: seed)", fontsize=9)
@@ -264,12 +309,14 @@ def main(argv):
       continue
     task, agent, risk_spec, seed, _ = job
     workdir = done[job]
-    rows.append(collect(task, agent, risk_spec, seed, workdir))
+    rows.extend(collect(task, agent, risk_spec, seed, workdir))
     target = os.path.join(FLAGS.out, "runs", run_name(task, agent, risk_spec, seed))
     os.makedirs(os.path.join(target, "evaluation"), exist_ok=True)
     for name in ["config.json", "eval.csv", "learner.csv", "eval_report.json",
-                 os.path.join("evaluation", "report.json")]:
-      shutil.copyfile(os.path.join(workdir, name), os.path.join(target, name))
+                 os.path.join("evaluation", "report.json")] + ([os.path.join("evaluation", "risk_levels.csv")]
+                                                               if is_range(risk_spec) else []):
+      if os.path.exists(os.path.join(workdir, name)):   # learner.csv only once a row was due
+        shutil.copyfile(os.path.join(workdir, name), os.path.join(target, name))
   if not rows:
     log("no finished runs")
     return

@@ -59,3 +59,22 @@ def test_compare_pairs_seeds_and_flags_intervals_that_exclude_zero():
   entry = module.compare(rows, num_resamples=4000)[0]
   assert (entry["ci_low"], entry["ci_high"]) == (-1.0, 1.0) and not entry["excludes_zero"]
   assert "[-1.00, +1.00]" in module.comparison_markdown([entry])
+
+
+def test_a_conditioned_run_gives_one_row_per_level(tmp_path):
+  module = load_module()
+  (tmp_path / "evaluation").mkdir()
+  (tmp_path / "eval_report.json").write_text('{"env_steps": 3000}')
+  (tmp_path / "evaluation" / "report.json").write_text('{"num_episodes": 100, "level": 0.1}')
+  (tmp_path / "evaluation" / "risk_levels.csv").write_text(
+      "level,return_mean,return_cvar_0.1,risk_events_per_episode,predicted_mean,predicted_risk,"
+      "monte_carlo_discounted_mean,monte_carlo_risk\n"
+      "0.1,330.0,320.0,0.0,80.0,70.0,79.0,75.0\n1.0,348.0,310.0,0.7,83.0,83.0,83.5,83.5\n")
+  rows = module.collect("point_mass_risky", "sdpg", "cvar:0.05..1", 2, str(tmp_path))
+  assert [r["risk"] for r in rows] == ["cvar:0.05..1@0.1", "cvar:0.05..1@1"]
+  assert rows[0]["return_cvar_0.1"] == 320.0 and rows[1]["risk_events_per_episode"] == 0.7
+  assert rows[0]["env_steps"] == 3000 and rows[0]["seed"] == 2
+  # the critic columns are CVaR-0.1's: filled at level 0.1 of a CVaR range only
+  assert rows[0]["critic_predicted_cvar_0.1"] == 70.0 and np.isnan(rows[1]["critic_predicted_cvar_0.1"])
+  assert module.level_spec("cvar:0.05..1", "0.25") == "cvar0.25" and module.is_range("wang:-1..0")
+  assert not module.is_range("wang-0.75")
