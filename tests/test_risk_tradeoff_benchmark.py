@@ -1,4 +1,5 @@
-"""benchmarks/risk_tradeoff.py: the paired bootstrap of risk-averse minus neutral, and the comparison rows."""
+"""benchmarks/tradeoff_stats.py (risk_tradeoff.py's statistics): the paired bootstrap of risk-averse minus neutral,
+the comparison rows and the per-level rows of a conditioned run."""
 import importlib.util
 import os
 import sys
@@ -10,14 +11,13 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def load_module():
-  """benchmarks/risk_tradeoff.py as a module, loaded once (its absl flags can be defined only once per process)."""
-  if "risk_tradeoff_benchmark" not in sys.modules:
-    spec = importlib.util.spec_from_file_location("risk_tradeoff_benchmark",
-                                                  os.path.join(ROOT, "benchmarks", "risk_tradeoff.py"))
+  """benchmarks/tradeoff_stats.py as a module (it defines no flags, so it loads beside the other benchmarks)."""
+  if "tradeoff_stats" not in sys.modules:
+    spec = importlib.util.spec_from_file_location("tradeoff_stats", os.path.join(ROOT, "benchmarks", "tradeoff_stats.py"))
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    sys.modules["risk_tradeoff_benchmark"] = module
-  return sys.modules["risk_tradeoff_benchmark"]
+    sys.modules["tradeoff_stats"] = module
+  return sys.modules["tradeoff_stats"]
 
 
 def test_paired_bootstrap_by_hand():

@@ -1,0 +1,105 @@
+"""The statistics and run-folder reading of benchmarks/risk_tradeoff.py, without its flags (importable by tests).
+
+A risk range's run (``cvar:0.05..1``: one actor conditioned on the level) gives one row per evaluated level, named
+``<range>@<level>``; :func:`compare` pairs each risk-averse arm with the neutral one by seed.
+"""
+import csv
+import json
+import os
+
+import numpy as np
+
+from sdpg_control.experiments import sweep
+
+COMPARED = ["return_mean", "return_cvar_0.1", "risk_events_per_episode"]
+
+
+def read_csv(path):
+  with open(path, newline="") as f:
+    return list(csv.DictReader(f))
+
+
+def is_range(risk_spec: str) -> bool:
+  return ".." in risk_spec
+
+
+def level_spec(risk_spec: str, level: str) -> str:
+  """``cvar:0.05..1`` at level ``0.1`` -> ``cvar0.1`` (the fixed measure the conditioned actor then maximises)."""
+  return f"{risk_spec.split(':', 1)[0]}{level}"
+
+
+def paired_bootstrap(differences, num_resamples: int = 10000, level: float = 0.95, seed: int = 0):
+  """(mean, low, high): the mean of per-seed differences [S] and its percentile bootstrap interval, resampling the
+  S seeds with replacement ``num_resamples`` times (each resample's mean; the ``(1 - level) / 2`` and
+  ``(1 + level) / 2`` quantiles). One seed gives (d, d, d): no spread to resample."""
+  d = np.asarray(differences, np.float64)
+  if d.ndim != 1 or len(d) == 0:
+    raise ValueError(f"differences must be a non-empty 1-d sequence, got shape {d.shape}")
+  rng = np.random.default_rng(seed)
+  means = d[rng.integers(0, len(d), size=(num_resamples, len(d)))].mean(axis=1)
+  alpha = (1.0 - level) / 2.0
+  return float(d.mean()), float(np.quantile(means, alpha)), float(np.quantile(means, 1.0 - alpha))
+
+
+def compare(rows, baseline: str = "neutral", metrics=COMPARED, num_resamples: int = 10000):
+  """Rows of comparison.csv: for each (task, agent, risk != baseline, metric), risk minus baseline over the seeds
+  that both have, paired by seed (the same seed trains both in the same environment draws)."""
+  out = []
+  keys = sorted({(r["task"], r["agent"], r["risk"]) for r in rows}, key=lambda k: (k[0], k[1], k[2] == baseline))
+  for task, agent, risk_spec in keys:
+    if risk_spec == baseline:
+      continue
+    base = {r["seed"]: r for r in rows if (r["task"], r["agent"], r["risk"]) == (task, agent, baseline)}
+    other = {r["seed"]: r for r in rows if (r["task"], r["agent"], r["risk"]) == (task, agent, risk_spec)}
+    seeds = sorted(set(base) & set(other))
+    if not seeds:
+      continue
+    for metric in metrics:
+      diff, low, high = paired_bootstrap([other[s][metric] - base[s][metric] for s in seeds], num_resamples)
+      out.append({"task": task, "agent": agent, "risk": risk_spec, "metric": metric, "seeds": len(seeds),
+                  "baseline_mean": float(np.mean([base[s][metric] for s in seeds])),
+                  "risk_mean": float(np.mean([other[s][metric] for s in seeds])),
+                  "difference": diff, "ci_low": low, "ci_high": high,
+                  "excludes_zero": bool(low > 0.0 or high < 0.0)})
+  return out
+
+
+def collect(task, agent, risk_spec, seed, workdir):
+  """The run's rows: one for a fixed level, one per ``--levels`` value (``<range>@<level>``) for a risk range."""
+  with open(os.path.join(workdir, "evaluation", "report.json")) as f:
+    report = json.load(f)
+  if is_range(risk_spec):
+    nan = float("nan")
+    rows = []
+    for r in read_csv(os.path.join(workdir, "evaluation", "risk_levels.csv")):
+      level = float(r["level"])
+      at_cvar_01 = risk_spec.startswith("cvar") and level == 0.1   # the critic columns are CVaR-0.1's
+      rows.append({"task": task, "agent": agent, "risk": f"{risk_spec}@{level:g}", "seed": int(seed),
+                   "env_steps": sweep.finished_steps(workdir), "episodes": report["num_episodes"],
+                   "return_mean": float(r["return_mean"]), "return_cvar_0.1": float(r["return_cvar_0.1"]),
+                   "return_min": nan, "risk_events_per_episode": float(r["risk_events_per_episode"]),
+                   "episodes_with_risk_event": nan,
+                   "critic_predicted_cvar_0.1": float(r["predicted_risk"]) if at_cvar_01 else nan,
+                   "monte_carlo_discounted_cvar_0.1": float(r["monte_carlo_risk"]) if at_cvar_01 else nan})
+    return rows
+  stats, events = report["stats"], report.get("risk_events", {})
+  return [{"task": task, "agent": agent, "risk": risk_spec, "seed": int(seed),
+          "env_steps": sweep.finished_steps(workdir), "episodes": report["num_episodes"],
+          "return_mean": stats["mean"]["value"], "return_cvar_0.1": stats["cvar_0.1"]["value"],
+          "return_min": stats["min"]["value"],
+          "risk_events_per_episode": events.get("per_episode_mean", float("nan")),
+          "episodes_with_risk_event": events.get("episodes_with_any", float("nan")),
+          # The critic's view at the initial states, against the Monte-Carlo discounted returns from them.
+          "critic_predicted_cvar_0.1": report["critic"]["predicted_cvar0.1"],
+          "monte_carlo_discounted_cvar_0.1": report["critic"]["monte_carlo_cvar0.1"]}]
+
+
+def comparison_markdown(comparison) -> str:
+  lines = ["| task | agent | risk | metric | seeds | neutral | risk-averse | difference | 95% interval |",
+           "|---|---|---|---|---|---|---|---|---|"]
+  for c in comparison:
+    mark = " *" if c["excludes_zero"] else ""
+    lines.append(f"| {c['task']} | {c['agent']} | {c['risk']} | {c['metric']} | {c['seeds']} | "
+                 f"{c['baseline_mean']:.2f} | {c['risk_mean']:.2f} | {c['difference']:+.2f}{mark} | "
+                 f"[{c['ci_low']:+.2f}, {c['ci_high']:+.2f}] |")
+  return "\n".join(lines) + "\n\n(* the interval excludes 0; paired by seed, percentile bootstrap over seeds)\n"
