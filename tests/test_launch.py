@@ -277,11 +277,9 @@ def test_conditioned_actor_run_evaluate_at_levels_and_refusals(tmp_path):
   result = run("evaluate.py", f"--workdir={workdir}", "--episodes=1", f"--out={out}", "--risk=cvar0.01", cwd=tmp_path)
   assert result.returncode == 2, result.stderr[-2000:]
   assert "level 0.01 is outside the trained range cvar:0.05..1.0" in result.stderr and not out.exists()
-  # --resume keeps the range (and a larger --num_steps extends the run)
-  result = run("run.py", "--resume", f"--workdir={workdir}", "--num_steps=400", cwd=tmp_path)
-  assert result.returncode == 0, result.stderr[-3000:]
-  assert json.loads((workdir / "config.json").read_text())["risk"] == "cvar:0.05..1.0"
-  assert json.loads((workdir / "eval_report.json").read_text())["env_steps"] == 400
+  # Resuming a range run (the levels' random state included) equals an uninterrupted run:
+  # test_stopped_and_resumed_run_equals_uninterrupted_run[d4pg-cartpole_balance-cvar:0.05..1]; the CLI's --resume
+  # reads the saved risk from config.json for every run (test_run_smoke_and_evaluate[d4pg]).
 
 
 def test_evaluation_levels_and_refusals():
