@@ -21,7 +21,7 @@ import dm_env
 import numpy as np
 from dm_env import specs
 
-from risk import RiskRange
+from risk import RiskMeasure, RiskRange
 from sdpg_control import types
 from sdpg_control.envs import wrappers
 
@@ -32,7 +32,6 @@ def evaluation_levels(trained, extra, risk_levels: Sequence[str] = ()):
   ``--risk``, names a level of the range; None for a fixed-level run), the extra measure to report (None when it
   became the level) and the ``--risk_levels`` values as floats. ValueError names a level outside the trained range,
   another measure than the range's, a non-number, or levels for a run without a range."""
-  from risk import RiskMeasure
   level, levels = None, []
   conditioned = is_conditioned(trained)
   if conditioned:
