@@ -6,7 +6,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 PYTHON="${PYTHON:-python3}"
 # pip byte-compiles what it installs on one core; into a fresh .venv, compileall does it on every core instead (fresh
-# installs on the 2-core machine, alternating: 146 s with pip's compile, 125 s this way).
+# installs on the 2-core machine, `rm -rf .venv; time bash scripts/setup.sh` with this script and its previous
+# version alternating: 146 s with pip's compile, 125 s this way).
 fresh=0
 compile=()
 if [ ! -x .venv/bin/python ]; then
