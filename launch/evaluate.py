@@ -6,7 +6,6 @@
 Loads the latest (or --checkpoint) checkpoint and runs seeded deterministic episodes. Writes into
 ``<workdir>/evaluation/``: report.json, returns_histogram.png, critic_vs_monte_carlo.png (and video.gif with --video).
 """
-import json
 import os
 import sys
 
@@ -47,19 +46,14 @@ def main(argv):
     from sdpg_control import rendering
     renderer = rendering.select_backend(user_gl)
   import risk
-  import agents
-  from sdpg_control import checkpointing, conditioning, envs, evaluation, specs
-  from sdpg_control.experiments import config as experiment_config
-  from sdpg_control.experiments.run_experiment import _write_json, restore_learner
+  from agents import runs
+  from sdpg_control import conditioning, envs, evaluation, specs
+  from sdpg_control.experiments.run_experiment import _write_json
 
-  config_path = os.path.join(FLAGS.workdir, "config.json")
-  if not os.path.exists(config_path):
-    fail(f"{FLAGS.workdir!r} holds no run (no config.json)")
   try:
-    with open(config_path) as f:
-      saved = experiment_config.upgrade_run_description(json.load(f), config_path)
-  except (ValueError, KeyError) as e:
-    fail(f"{config_path}: {e}")
+    saved, agent_config, builder = runs.read(FLAGS.workdir)
+  except runs.RunFolderError as e:
+    fail(str(e))
   for name in ("episodes", "critic_samples"):
     if FLAGS[name].value < 1:
       fail(f"--{name} must be >= 1, got {FLAGS[name].value}")
@@ -84,24 +78,14 @@ def main(argv):
     env = environment(task, FLAGS.seed, level)
   except envs.UnknownTaskError as e:
     fail(str(e))
-  _, config_cls = agents.AGENTS[saved["agent"]]
-  try:
-    agent_config = config_cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in saved["agent_config"].items()})
-  except (TypeError, ValueError) as e:
-    fail(f"{config_path}: agent config: {e}")
-  builder = agents.make_builder(saved["agent"], agent_config)
   spec = specs.make_environment_spec(env)
   train_spec = specs.make_environment_spec(environment(exp["task"], 0, level))
   if (spec.obs_dim, spec.act_dim) != (train_spec.obs_dim, train_spec.act_dim):
     fail(f"task {task!r} has observation/action sizes {(spec.obs_dim, spec.act_dim)}, the policy was trained on "
          f"{exp['task']!r} with {(train_spec.obs_dim, train_spec.act_dim)}")
-  learner = builder.make_learner(spec, train_measure, 0, sample=lambda: None)
-  path = FLAGS.checkpoint or checkpointing.Checkpointer(os.path.join(FLAGS.workdir, "checkpoints")).latest()
-  if path is None:
-    fail(f"no checkpoint in {os.path.join(FLAGS.workdir, 'checkpoints')}")
   try:
-    restore_learner(learner, checkpointing.load(path), path)
-  except checkpointing.CheckpointError as e:
+    learner, path = runs.restore(FLAGS.workdir, builder, spec, train_measure, FLAGS.checkpoint)
+  except runs.RunFolderError as e:
     fail(str(e))
   policy_params, critic_params = learner.get_variables(["policy", "critic"])
   out = FLAGS.out or os.path.join(FLAGS.workdir, "evaluation" if task == exp["task"] else f"evaluation_{task}")

@@ -1,0 +1,52 @@
+"""Speed-penalty rules applied to recorded trajectories (flag-free, so tests can import it).
+
+The rule of ``cheetah_run_risky`` / ``walker_run_risky`` (``sdpg_control.envs.risky``): at every control step whose
+forward speed is above ``v_max`` the step's reward is replaced by ``c`` with probability ``p``. The draw does not
+change the dynamics and the policy never observes it, so a task's return distribution under a rule can be read off
+the plain task's trajectories: draw the penalties on the recorded speeds and rewards.
+"""
+from typing import NamedTuple
+
+import numpy as np
+
+
+class Rule(NamedTuple):
+  v_max: float
+  p: float
+  c: float
+
+  def __str__(self):
+    return f"{self.v_max:g}:{self.p:g}:{self.c:g}"
+
+
+def parse_rule(text: str) -> Rule:
+  """``"v_max:p:c"`` (e.g. ``2:0.05:-5``) as a Rule; ValueError naming the text and the form otherwise."""
+  parts = text.split(":")
+  try:
+    v_max, p, c = (float(x) for x in parts)
+  except ValueError:
+    raise ValueError(f"penalty rule {text!r} is not v_max:p:c (three numbers, e.g. 2:0.05:-5)") from None
+  if not 0.0 <= p <= 1.0:
+    raise ValueError(f"penalty rule {text!r}: p = {p:g} is not a probability in [0, 1]")
+  return Rule(v_max, p, c)
+
+
+def penalised_returns(speed: np.ndarray, reward: np.ndarray, rule: Rule, discount: float,
+                      rng: np.random.Generator, draws: int = 1):
+  """Returns under ``rule`` of recorded episodes.
+
+  Args:
+    speed, reward: [E, T] forward speed and the plain task's reward at each control step.
+    discount: per control step.
+    draws: penalty draws per recorded episode (each a sample of the risky task's return for that trajectory).
+  Returns:
+    episode returns, discounted returns ``sum_t discount**t r_t`` and penalties, each [E * draws] (episode-major).
+  """
+  speed, reward = np.asarray(speed, float), np.asarray(reward, float)
+  if speed.shape != reward.shape or speed.ndim != 2:
+    raise ValueError(f"speed {speed.shape} and reward {reward.shape} must both be [episodes, steps]")
+  fast = np.repeat(speed > rule.v_max, draws, axis=0)                 # [E * draws, T]
+  r = np.repeat(reward, draws, axis=0)
+  hits = fast & (rng.random(fast.shape) < rule.p)
+  r = np.where(hits, rule.c, r)
+  return r.sum(1), r @ (discount ** np.arange(r.shape[1])), hits.sum(1)
