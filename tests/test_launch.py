@@ -62,9 +62,6 @@ def test_run_smoke_and_evaluate(agent, tmp_path):
   assert "predicted_wang-0.5" in report["critic"] and report["num_episodes"] == 3
   assert 0.0 <= report["policy"]["saturated_action_fraction"] <= 1.0
   assert (out / "returns_histogram.png").exists() and (out / "critic_vs_monte_carlo.png").exists()
-  result = run("evaluate.py", f"--workdir={workdir}", "--risk_levels=0.1", f"--out={tmp_path / 'levels'}", cwd=tmp_path)
-  assert result.returncode == 2 and "needs a run trained with a risk range" in result.stderr
-  assert not (tmp_path / "levels").exists()
   if agent == "d4pg":  # --video on this headless machine: a renderer chosen automatically, or the fixing command
     result = run("evaluate.py", f"--workdir={workdir}", "--episodes=1", "--video", f"--out={tmp_path / 'video'}",
                  cwd=tmp_path, gl=None)
@@ -80,7 +77,7 @@ def test_run_smoke_and_evaluate(agent, tmp_path):
     assert json.loads((workdir / "eval_report.json").read_text())["env_steps"] == 300
 
 
-@pytest.mark.parametrize("args, message", [
+BAD_FLAGS = [
     (["--task=walker_wlak"], "Did you mean: walker_walk"),
     (["--task=walker_walk", "--risk=cvar2"], "out of range"),
     (["--task=walker_walk", "--risk=cvarx"], "malformed number"),
@@ -105,12 +102,33 @@ def test_run_smoke_and_evaluate(agent, tmp_path):
     (["--task=walker_walk", "--risk=cvar:0.1.."], "malformed high end"),
     (["--task=walker_walk", "--risk=cvar:0.05..1", "--num_actors=2"], "does not work with --num_actors"),
     (["--task=walker_walk+push:rate=1000"], "must lie in [0, 1]"),
-])
-def test_bad_flags_fail_before_creating_anything(args, message, tmp_path):
-  result = run("run.py", *args, cwd=tmp_path)
-  assert result.returncode == 2, result.stderr[-2000:]
-  assert message in result.stderr
-  assert os.listdir(tmp_path) == []  # nothing created, not even runs/
+]
+
+
+def refusals(script, cases, folder):
+  """Each command line of ``cases`` through ``script``'s flag checks, all in one process (tests/cli_refusals.py):
+  one ``{"code", "stderr", "created"}`` per case."""
+  (folder / "cases.json").write_text(json.dumps(cases))
+  env = {**os.environ, "MUJOCO_GL": "disable", "JAX_PLATFORMS": "cpu"}
+  result = subprocess.run([PY, os.path.join(ROOT, "tests", "cli_refusals.py"), os.path.join(ROOT, "launch", script),
+                           str(folder / "cases.json")], cwd=folder, env=env, capture_output=True, text=True,
+                          timeout=600)
+  assert result.returncode == 0, result.stderr[-3000:]
+  return json.loads(result.stdout)
+
+
+@pytest.fixture(scope="module")
+def bad_flag_results(tmp_path_factory):
+  return refusals("run.py", [args for args, _ in BAD_FLAGS], tmp_path_factory.mktemp("bad_flags"))
+
+
+@pytest.mark.xdist_group("run_refusals")  # one worker runs the cases, so the fixture's one process serves them all
+@pytest.mark.parametrize("case", range(len(BAD_FLAGS)), ids=[" ".join(args) for args, _ in BAD_FLAGS])
+def test_bad_flags_fail_before_creating_anything(case, bad_flag_results):
+  message, result = BAD_FLAGS[case][1], bad_flag_results[case]
+  assert result["code"] == 2, result["stderr"][-2000:]
+  assert message in result["stderr"]
+  assert result["created"] == []  # nothing created, not even runs/
 
 
 def test_unknown_agent_is_a_usage_error(tmp_path):

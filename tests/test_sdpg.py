@@ -245,14 +245,29 @@ def test_twin_generators_are_two_independent_critics_trained_on_the_clipped_targ
   q_tm1, q_t = jax.random.normal(jax.random.PRNGKey(2), (2, 8, 7, 1))
   z = nets.critic_apply(cp, batch.observation, batch.action, q_tm1)
   assert z.shape == (8, 14)
-  halves = []
+  halves, params = [], []
   for k in range(2):
     # "generator_k/critic_1" -> "critic_1"; "generator_k" (its parameters outside modules) -> "~", the root's
-    params_k = {("~" if name == f"generator_{k}" else name[len(f"generator_{k}/"):]): v
-                for name, v in cp.items() if name.split("/")[0] == f"generator_{k}"}
-    halves.append(single.critic_apply(params_k, batch.observation, batch.action, q_tm1))
+    params.append({("~" if name == f"generator_{k}" else name[len(f"generator_{k}/"):]): v
+                   for name, v in cp.items() if name.split("/")[0] == f"generator_{k}"})
+    halves.append(single.critic_apply(params[-1], batch.observation, batch.action, q_tm1))
   np.testing.assert_allclose(z, jnp.concatenate(halves, -1), rtol=1e-6)
   assert not np.allclose(halves[0], halves[1])
+  # The two heads run as one (generator_head vmapped over the generators): its gradients, for the parameters and
+  # for the action, are each generator's own (the action's: their sum).
+  g = jax.random.normal(jax.random.PRNGKey(3), z.shape)
+  fused = lambda p, a: jnp.sum(nets.critic_apply(p, batch.observation, a, q_tm1) * g)
+  grad_p, grad_a = jax.grad(fused, argnums=(0, 1))(cp, batch.action)
+  expected_a = 0.0
+  for k in range(2):
+    one = lambda p, a: jnp.sum(single.critic_apply(p, batch.observation, a, q_tm1) * g[:, 7 * k:7 * (k + 1)])
+    grad_pk, grad_ak = jax.grad(one, argnums=(0, 1))(params[k], batch.action)
+    expected_a = expected_a + grad_ak
+    for name, leaves in grad_pk.items():
+      full = f"generator_{k}" if name == "~" else f"generator_{k}/{name}"
+      for leaf, value in leaves.items():
+        np.testing.assert_allclose(grad_p[full][leaf], value, rtol=1e-5, atol=1e-6, err_msg=f"{full}/{leaf}")
+  np.testing.assert_allclose(grad_a, expected_a, rtol=1e-5, atol=1e-6)
   # The loss: both generators regress on r + gamma * (rank-wise min of the target generators' samples), summed.
   loss, _ = losses.make_losses(nets, twin, risk.parse("neutral")).critic(cp, cp, pp, batch, q_tm1, q_t)
   z_t = nets.critic_apply(cp, batch.next_observation, nets.policy_apply(pp, batch.next_observation), q_t)

@@ -42,7 +42,7 @@ def test_tiny_sweep_completes_summarises_and_skips_on_rerun(tmp_path):
   assert {s["status"] for s in json.loads((sweep_dir / "sweep_status.json").read_text()).values()} == {"skipped"}
 
 
-@pytest.mark.parametrize("args, message", [
+BAD_SWEEPS = [
     (["--tasks=walker_wlak"], "Did you mean: walker_walk"),
     (["--tasks=walker_walk", "--agents=ppo"], "unknown agent 'ppo'"),
     (["--tasks=walker_walk", "--config=batch_sise=3"], "unknown config field 'batch_sise'"),
@@ -50,21 +50,37 @@ def test_tiny_sweep_completes_summarises_and_skips_on_rerun(tmp_path):
     (["--tasks=walker_walk", "--config=batch_size=-5"], "SDPGConfig.batch_size = -5 is not allowed"),
     (["--tasks=walker_walk", "--eval_every=0"], "ExperimentConfig.eval_every = 0 is not allowed"),
     (["--tasks=walker_walk", "--preset=fast"], "preset 'fast' is not one of control, paper"),
-])
-def test_bad_sweeps_fail_before_creating_anything(args, message, tmp_path):
-  result = sweep(f"--sweep_dir={tmp_path / 'sweep'}", *args, cwd=tmp_path)
-  assert result.returncode == 2, result.stderr[-2000:]
-  assert message in result.stderr and not (tmp_path / "sweep").exists()
+]
+# grid files (written by the fixture): read (YAML), then cvar7 rejected; an unknown key
+GRIDS = {"bad_risk.yaml": ("tasks: [walker_walk]\nrisks: [neutral, cvar7]\n", "'cvar7': alpha = 7.0 is out of range"),
+         "bad_key.yaml": ("tasks: [walker_walk]\nriskz: [cvar0.1]\n", "unknown keys ['riskz']")}
 
 
-def test_grid_file_is_read_and_checked(tmp_path):
-  grid = tmp_path / "grid.yaml"
-  grid.write_text("tasks: [walker_walk]\nrisks: [neutral, cvar7]\n")  # read (YAML), then cvar7 is rejected
-  result = sweep(f"--sweep_dir={tmp_path / 'sweep'}", f"--grid={grid}", cwd=tmp_path)
-  assert result.returncode == 2 and "cvar7" in result.stderr and "out of range" in result.stderr
-  grid.write_text("tasks: [walker_walk]\nriskz: [cvar0.1]\n")
-  result = sweep(f"--sweep_dir={tmp_path / 'sweep'}", f"--grid={grid}", cwd=tmp_path)
-  assert result.returncode == 2 and "unknown keys ['riskz']" in result.stderr
+@pytest.fixture(scope="module")
+def sweep_refusals(tmp_path_factory):
+  """Every bad command line through sweep.py's checks in one process (tests/cli_refusals.py)."""
+  folder = tmp_path_factory.mktemp("bad_sweeps")
+  cases = [[f"--sweep_dir={folder / 'sweep'}", *args] for args, _ in BAD_SWEEPS]
+  for name, (text, _) in GRIDS.items():
+    (folder / name).write_text(text)
+    cases.append([f"--sweep_dir={folder / 'sweep'}", f"--grid={folder / name}"])
+  (folder / "cases.json").write_text(json.dumps(cases))
+  env = {**os.environ, "MUJOCO_GL": "disable", "JAX_PLATFORMS": "cpu"}
+  result = subprocess.run([sys.executable, os.path.join(ROOT, "tests", "cli_refusals.py"),
+                           os.path.join(ROOT, "launch", "sweep.py"), str(folder / "cases.json")], cwd=folder, env=env,
+                          capture_output=True, text=True, timeout=600)
+  assert result.returncode == 0, result.stderr[-3000:]
+  return json.loads(result.stdout), folder
+
+
+@pytest.mark.parametrize("case", range(len(BAD_SWEEPS) + len(GRIDS)),
+                         ids=[" ".join(args) for args, _ in BAD_SWEEPS] + list(GRIDS))
+def test_bad_sweeps_fail_before_creating_anything(case, sweep_refusals):
+  results, folder = sweep_refusals
+  message = (BAD_SWEEPS + list(GRIDS.values()))[case][1]
+  assert results[case]["code"] == 2, results[case]["stderr"][-2000:]
+  assert message in results[case]["stderr"]
+  assert results[case]["created"] == [] and not (folder / "sweep").exists()
 
 
 @pytest.mark.slow
