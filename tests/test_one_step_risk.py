@@ -94,15 +94,16 @@ def _check_switch(agent, seed):
 def test_a_conditioned_actor_switches_at_the_right_level(agent):
   # Measured at levels 0.1 / 0.3 / 0.45 / 0.55 / 0.8 / 1: SDPG seed 0: -0.99 -0.99 -0.32 0.41 0.85 0.90, seed 1:
   # -0.99 -0.99 -0.97 0.97 0.99 1.00, seed 2: -1.00 -0.99 0.47 0.66 0.98 0.99; D4PG seed 0: -0.99 -0.84 -0.68 0.58
-  # 0.70 0.70, but seeds 1 and 2 ignore the level (0.75-0.76 and 0.50-0.51 at every level; seed 2 switches
-  # correctly after 8000 updates, seed 1 does not): see the slow test below.
+  # 0.70 0.70. D4PG on seeds 1 and 2 (2026-12-16, at levels 0.1 / 0.3 / 0.8 / 1): -0.99 -0.82 0.75 0.73 and -0.99
+  # -0.99 0.98 0.99, but late: its actor held +1 at every level through 3000 updates (saturated while the critic
+  # still knew only the mean; its CVaR-0.1 of a = +1 was -2.4 and -2.2 at 1000 updates against -0.1 and 0.0 for
+  # a = -1) and switched between 3000 and 4000. (Before the recipe's pre-tanh penalty and ELU torsos the same two
+  # seeds ignored the level, at 0.75 and 0.50 everywhere.)
   _check_switch(agent, seed=0)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", [1, 2])
-@pytest.mark.parametrize("agent", ["sdpg", pytest.param("d4pg", marks=pytest.mark.xfail(
-    reason="D4PG's conditioned actor ignored the level on seeds 1 and 2 at 4000 updates (known, open)",
-    strict=False))])
+@pytest.mark.parametrize("agent", ["sdpg", "d4pg"])
 def test_a_conditioned_actor_switches_at_the_right_level_more_seeds(agent, seed):
   _check_switch(agent, seed)
