@@ -1,12 +1,15 @@
 """SDPG learner updates per second at several chunk sizes of the per-sample head, beside D4PG, in one process.
 
   python benchmarks/sdpg_head_chunk.py --chunks=2,4,8,16,32,256 --out=benchmarks/results/sdpg_head_chunk.json
+  python benchmarks/sdpg_head_chunk.py --preset=control --config=num_critics=2 --chunks=4,8,16,32   # the recipe, twin
 
 ``agents.sdpg.networks.generator_head`` evaluates its [chunk, n, H] per-sample tensors over chunks of
 ``HEAD_CHUNK`` transitions; a chunk of the whole batch (256) is the unchunked head. Each setting is compiled with its
 chunk size, then all settings and D4PG are timed in turn within every repeat (same machine load); medians are
-reported. Widths, batch and spec as ``learner_speed.py``.
+reported. Widths, batch and spec as ``learner_speed.py`` (``--preset=paper``, 400-300), or the recipe's
+(``--preset=control``), with ``--config`` overrides for SDPG (``launch/run.py --config``).
 """
+import dataclasses
 import json
 import os
 import platform
@@ -17,16 +20,20 @@ from absl import app, flags
 import jax
 import numpy as np
 
+import agents
 import risk
 from agents.d4pg import D4PGBuilder
 from agents.sdpg import SDPGBuilder
 from agents.sdpg import networks as sdpg_networks
+from sdpg_control.experiments import config as experiment_config
 from sdpg_control.experiments import sweep
-from learner_speed import make_timer, paper_config, walker_spec  # this folder is on sys.path when run as a script
+from learner_speed import make_timer, walker_spec  # this folder is on sys.path when run as a script
 
 FLAGS = flags.FLAGS
 flags.DEFINE_list("chunks", ["2", "4", "8", "16", "32", "256"], "HEAD_CHUNK values to measure.")
 flags.DEFINE_integer("batch_size", 256, "Batch size.")
+flags.DEFINE_enum("preset", "paper", ["paper", "control"], "Both agents' preset: paper (400-300) or the recipe.")
+flags.DEFINE_string("config", "", "SDPG config overrides, as launch/run.py --config.")
 # --updates, --repeats and --out are learner_speed's flags (defined when it is imported).
 
 
@@ -34,12 +41,16 @@ def main(argv):
   del argv
   spec, measure, batch_size = walker_spec(), risk.parse("neutral"), FLAGS.batch_size
   default_chunk = sdpg_networks.HEAD_CHUNK
-  timers = {"d4pg": make_timer(D4PGBuilder(paper_config("d4pg", batch_size)), spec, batch_size, measure)}
+  def config(agent):
+    base = dataclasses.replace(agents.PRESETS[agent][FLAGS.preset], batch_size=batch_size,
+                               min_replay_size=max(1000, batch_size))
+    return experiment_config.override_config(base, FLAGS.config) if agent == "sdpg" else base
+
+  timers = {"d4pg": make_timer(D4PGBuilder(config("d4pg")), spec, batch_size, measure)}
   try:
     for chunk in [int(c) for c in FLAGS.chunks]:
       sdpg_networks.HEAD_CHUNK = chunk  # read when the update is traced, which make_timer's warm-up does
-      timers[f"sdpg_chunk{chunk}"] = make_timer(SDPGBuilder(paper_config("sdpg", batch_size)), spec, batch_size,
-                                                measure)
+      timers[f"sdpg_chunk{chunk}"] = make_timer(SDPGBuilder(config("sdpg")), spec, batch_size, measure)
   finally:
     sdpg_networks.HEAD_CHUNK = default_chunk
   rows = {name: [] for name in timers}
@@ -53,7 +64,7 @@ def main(argv):
     print(f"{name:16s} {ms:7.2f} ms per update   {ms / d4pg:.3f} x D4PG")
   if FLAGS.out:
     results = {"jax": jax.__version__, "device": str(jax.devices()[0]), "platform": platform.platform(),
-               "cpu_count": os.cpu_count(), "batch_size": batch_size, "updates": FLAGS.updates,
+               "cpu_count": os.cpu_count(), "preset": FLAGS.preset, "config": FLAGS.config, "batch_size": batch_size, "updates": FLAGS.updates,
                "repeats": FLAGS.repeats, "date": time.strftime("%Y-%m-%d"), "default_chunk": default_chunk,
                "ms_per_update": rows, "median_ms_per_update": median,
                "median_time_ratio_over_d4pg": {k: v / d4pg for k, v in median.items()}}
