@@ -28,8 +28,11 @@ flags.DEFINE_string("out", None, "JSON output path (also printed).")
 
 SETTINGS = {
     "sdpg paper (authors' init: action/noise weights std 1/sqrt(own fan-in))": ("sdpg", "paper", ""),
-    "sdpg control recipe": ("sdpg", "control", ""),
-    "sdpg control recipe, authors' init": ("sdpg", "control", "noise_mode=add"),
+    "sdpg control recipe (action at layer 1, twin generators)": ("sdpg", "control", ""),
+    "sdpg control recipe before the twin (action at layer 2, one generator)": ("sdpg", "control",
+                                                                             "action_layer=2,num_critics=1"),
+    "sdpg control recipe before the twin, authors' init": ("sdpg", "control",
+                                                           "noise_mode=add,action_layer=2,num_critics=1"),
     "d4pg paper": ("d4pg", "paper", ""),
     "d4pg control recipe": ("d4pg", "control", ""),
 }

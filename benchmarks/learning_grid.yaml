@@ -1,6 +1,7 @@
 # The learning benchmark (issue 15): SDPG and D4PG at the Control Suite recipe (launch/run.py's defaults, the
 # `control` preset: action repeat 2, 1 update per frame, 256-256 layer-normalised networks, Adam 3e-4, n-step 3,
-# exploration 0.2, Polyak 0.005, the pre-tanh saturation penalty), neutral risk, 4 tasks x 3 seeds, 100k frames.
+# exploration 0.2, Polyak 0.005, the pre-tanh saturation penalty; SDPG: two generators, the action at layer 1),
+# neutral risk, 4 tasks x 3 seeds, 100k frames.
 #   .venv/bin/python launch/sweep.py --sweep_dir=runs/learning --grid=benchmarks/learning_grid.yaml
 #   .venv/bin/python benchmarks/learning.py --sweep_dir=runs/learning --out_dir=benchmarks/results/learning
 # Steps are frames (raw simulator steps, 1000 per episode). Evaluation: 10 deterministic episodes every 10k frames

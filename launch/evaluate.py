@@ -16,7 +16,8 @@ flags.DEFINE_string("workdir", None, "The run folder written by launch/run.py.")
 flags.DEFINE_string("checkpoint", None, "A checkpoint file (default: the latest in <workdir>/checkpoints).")
 flags.DEFINE_integer("episodes", 100, "Deterministic evaluation episodes.")
 flags.DEFINE_integer("seed", 12345, "Seed of the evaluation environment.")
-flags.DEFINE_integer("critic_samples", 200, "SDPG: return samples drawn from the critic per initial state.")
+flags.DEFINE_integer("critic_samples", 200, "SDPG: return samples drawn from each generator of the critic per "
+                     "initial state (pooled over its generators: 400 with the recipe's two).")
 flags.DEFINE_string("risk", None, "Also report the critic's view under this risk measure (e.g. cvar0.25). For a run "
                     "trained with a risk range (--risk=cvar:0.05..1): the level to evaluate the actor at (default: "
                     "the range's upper end).")
@@ -150,7 +151,7 @@ def _evaluate(env, builder, spec, policy_fn, policy_params, critic_params, disco
                                      episodes["initial_actions"], FLAGS.seed, FLAGS.critic_samples)
   critic = evaluation.critic_report(dist, episodes["discounted_returns"], measures)
   critic.update({"discount": discount, "atoms": None if dist.atoms is None else len(dist.atoms),
-                 "samples_per_state": FLAGS.critic_samples if dist.samples is not None else None})
+                 "samples_per_state": dist.samples.shape[-1] if dist.samples is not None else None})
   values, weights = evaluation.pooled_prediction(dist)
   return episodes, critic, (values, weights, dist)
 

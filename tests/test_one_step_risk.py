@@ -42,7 +42,9 @@ def _check(agent, seed):
   neutral, averse = trained_action(agent, "neutral", seed), trained_action(agent, "cvar0.1", seed)
   # mean of the gamble 0.85 > 0.2: a -> +1; CVaR-0.1 of the gamble -5 < 0.2: a -> -1 (bandit module docstring).
   # Measured (seeds 0 / 1 / 2): SDPG neutral +1.00 / +0.99 / +1.00, cvar -0.99 / -1.00 / -1.00; D4PG neutral
-  # +0.69 / +1.00 / +0.99, cvar -1.00 for all three.
+  # +0.69 / +1.00 / +0.99, cvar -1.00 for all three. (SDPG's values with one generator and the action at layer 2;
+  # with the recipe's twin generators and the action at layer 1 this check and the conditioned one below pass on
+  # seeds 0-2 too, 2026-12-16.)
   assert neutral > 0.5, neutral
   assert averse < -0.9, averse
 

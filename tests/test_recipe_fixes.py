@@ -164,9 +164,13 @@ def test_recipe_init_makes_the_sdpg_critic_push_depend_more_on_the_state():
   spec = agent_testing.fake_spec(obs_dim=12, act_dim=4)
   states = jnp.asarray(np.random.default_rng(0).normal(size=(500, 12)).astype(np.float32))
   q = jax.random.normal(jax.random.PRNGKey(7), (1, 51, 1))
+  recipe = agents.PRESETS["sdpg"]["control"]
+  settings = {  # the authors' layout (the action at layer 2, one generator) with their init and with ours; the recipe
+      "add": SDPGConfig(**{**recipe.__dict__, "noise_mode": "add", "action_layer": 2, "num_critics": 1}),
+      "concat": SDPGConfig(**{**recipe.__dict__, "noise_mode": "concat", "action_layer": 2, "num_critics": 1}),
+      "recipe": recipe}
   agreement = {}
-  for mode in ("add", "concat"):
-    config = SDPGConfig(**{**agents.PRESETS["sdpg"]["control"].__dict__, "noise_mode": mode})
+  for name, config in settings.items():
     nets = sdpg_networks(spec, config)
     mean_z = lambda p, o, a: jnp.mean(nets.critic_apply(p, o[None], a[None], q))
     grad = jax.vmap(jax.grad(mean_z, argnums=2), in_axes=(None, 0, None))
@@ -175,8 +179,9 @@ def test_recipe_init_makes_the_sdpg_critic_push_depend_more_on_the_state():
       g = np.asarray(grad(nets.critic_init(jax.random.PRNGKey(seed)), states, jnp.zeros(4)))
       positive = np.mean(g > 0, axis=0)
       values.append(np.mean(np.maximum(positive, 1 - positive)))
-    agreement[mode] = float(np.mean(values))
+    agreement[name] = float(np.mean(values))
   assert agreement["concat"] < agreement["add"] - 0.03, agreement
+  assert agreement["recipe"] < agreement["concat"] - 0.03, agreement  # the action at layer 1 (with the observation)
 
 
 class _Poisoned:

@@ -77,16 +77,19 @@ def test_generator_samples_depend_on_noise_one_sample_per_noise_value():
   q2 = jax.random.normal(jax.random.PRNGKey(2), (4, 7, 1))
   z1 = nets.critic_apply(params, batch.observation, batch.action, q1)
   assert not np.allclose(z1, nets.critic_apply(params, batch.observation, batch.action, q2))
-  # Sample j is a function of noise value j alone: permuting the noise permutes the samples the same way.
+  # Sample j is a function of noise value j alone: permuting the noise permutes each generator's samples the same
+  # way (z is [B, K n], generator k's samples in columns k n .. (k + 1) n - 1).
   perm = np.array([3, 0, 6, 1, 5, 2, 4])
-  np.testing.assert_allclose(nets.critic_apply(params, batch.observation, batch.action, q1[:, perm]), z1[:, perm],
+  k = TINY.num_critics
+  expected = np.asarray(z1).reshape(4, k, 7)[:, :, perm].reshape(4, k * 7)
+  np.testing.assert_allclose(nets.critic_apply(params, batch.observation, batch.action, q1[:, perm]), expected,
                              rtol=1e-5, atol=1e-6)
 
 
 @pytest.mark.parametrize("overrides", [{}, {"noise_layer": 1}, {"noise_mode": "concat"}, {"normalization": "layernorm"},
-                                       {"action_layer": 1}, {"action_layer": 1, "noise_layer": 1},
-                                       {"noise_dim": 3}, {"target_policy_noise": 0.2}, {"num_critics": 2},
-                                       {"num_critics": 2, "noise_layer": 1}])
+                                       {"action_layer": 2}, {"action_layer": 2, "noise_layer": 1},
+                                       {"noise_dim": 3}, {"target_policy_noise": 0.2}, {"num_critics": 1},
+                                       {"num_critics": 1, "noise_layer": 1}])
 def test_learner_step_finite_traces_once_and_deterministic(overrides):
   config = SDPGConfig(**{**TINY.__dict__, **overrides})
   spec = agent_testing.fake_spec()
@@ -115,7 +118,9 @@ def test_actor_gradient_uses_the_risk_measure():
   policy_params = nets.policy_init(jax.random.PRNGKey(0))
   critic_params = nets.critic_init(jax.random.PRNGKey(1))
   # Skew the generator: a large weight on the noise makes the spread (and the tail) depend on the action.
-  critic_params["~"]["critic_2q_w"] = critic_params["~"]["critic_2q_w"] * 10.0
+  for module in critic_params.values():  # each generator's ("~" with one, "generator_k" with K)
+    if "critic_2q_w" in module:
+      module["critic_2q_w"] = module["critic_2q_w"] * 10.0
   o = agent_testing.random_transitions(spec, 16).observation
   q = jax.random.normal(jax.random.PRNGKey(2), (16, 7, 1))
   grads = {}
@@ -132,7 +137,8 @@ def test_arbitrary_resolution_and_noise_sampler():
   params = nets.critic_init(jax.random.PRNGKey(0))
   batch = agent_testing.random_transitions(spec, 3)
   z = generate_return_samples(nets, params, batch.observation, batch.action, seed=0, num_samples=200)
-  assert z.shape == (3, 200) and bool(jnp.all(jnp.diff(z, axis=-1) >= 0))
+  # 200 samples from each of the K generators, pooled and sorted
+  assert z.shape == (3, 200 * TINY.num_critics) and bool(jnp.all(jnp.diff(z, axis=-1) >= 0))
   sampler = NoiseSampler(0, 4, 9, 1)
   q = sampler()
   assert q.shape == (3, 4, 9, 1) and q.dtype == np.float32
@@ -193,7 +199,8 @@ def test_smoothed_target_action_by_hand():
 
 def test_target_policy_smoothing_moves_only_the_target_action():
   spec = agent_testing.fake_spec()
-  config = SDPGConfig(**{**TINY.__dict__, "target_policy_noise": 0.3, "target_noise_clip": 0.4})
+  # one generator, so that the target is the generator's own samples (the twin's clipped target: its own test)
+  config = SDPGConfig(**{**TINY.__dict__, "target_policy_noise": 0.3, "target_noise_clip": 0.4, "num_critics": 1})
   nets = networks_lib.make_networks(spec, config)
   pp, cp = nets.policy_init(jax.random.PRNGKey(0)), nets.critic_init(jax.random.PRNGKey(1))
   batch = agent_testing.random_transitions(spec, 8)
@@ -237,7 +244,8 @@ def test_clipped_target_samples_by_hand():
 def test_twin_generators_are_two_independent_critics_trained_on_the_clipped_target():
   spec = agent_testing.fake_spec()
   twin = SDPGConfig(**{**TINY.__dict__, "num_critics": 2})
-  nets, single = networks_lib.make_networks(spec, twin), networks_lib.make_networks(spec, TINY)
+  one = SDPGConfig(**{**TINY.__dict__, "num_critics": 1})
+  nets, single = networks_lib.make_networks(spec, twin), networks_lib.make_networks(spec, one)
   pp, cp = nets.policy_init(jax.random.PRNGKey(0)), nets.critic_init(jax.random.PRNGKey(1))
   assert sorted({k.split("/")[0] for k in cp}) == ["generator_0", "generator_1"]
   # Each half of the output is one generator: the single-critic network applied to that generator's parameters.

@@ -12,7 +12,8 @@ from sdpg_control.experiments.builder import AgentBuilder, ReturnDistribution
 def generate_return_samples(networks, critic_params, observations, actions, seed: int, num_samples: int):
   """Any number of return samples of the trained critic (the paper's Figure 3: trained with 51, sampled with 200).
 
-  observations [B, O], actions [B, A] -> z [B, num_samples], sorted ascending.
+  observations [B, O], actions [B, A] -> z [B, K num_samples], sorted ascending: num_samples from each of the K =
+  ``num_critics`` generators, pooled (their equal-weight mixture, as the actor sees it).
   """
   q = sample_noise(jax.random.PRNGKey(seed), (observations.shape[0], num_samples, networks.noise_dim))
   return jax.numpy.sort(networks.critic_apply(critic_params, observations, actions, q), axis=-1)

@@ -28,10 +28,10 @@ class SDPGConfig(Validated):
   """Dimension of each noise sample q ~ N(0, I) (authors' code: one scalar per sample)."""
   noise_layer: int = setting(2, Choice(NOISE_LAYERS))
   """Critic layer the noise enters: 2 (authors' code, with the action) or 1 (with the observation)."""
-  action_layer: int = setting(2, Choice(ACTION_LAYERS))
+  action_layer: int = setting(1, Choice(ACTION_LAYERS))
   """Critic layer the action enters: 2 (authors' code: the observation alone at layer 1) or 1 (concatenated with
   the observation, as D4PG's, TD3's and SAC's critics), so Q is two non-linear layers deep in the action."""
-  num_critics: int = setting(1, Choice(NUM_CRITICS))
+  num_critics: int = setting(2, Choice(NUM_CRITICS))
   """K, the generators trained side by side. 2 is clipped double Q for a sample critic: each generator is trained on
   the Bellman samples of the elementwise minimum of the two target generators' sorted samples (TD3's and SAC's
   pessimistic target, quantile by quantile), and the actor and evaluation use the pooled 2n samples (their mixture).
@@ -87,9 +87,10 @@ class SDPGConfig(Validated):
 PRESETS = {
     "control": SDPGConfig(),
     # The paper (Section 4) and the authors' code: 400-300 ReLU, Adam 1e-4, exploration 0.3, n-step 5, tau 0.001,
-    # no normalisation, the authors' critic initialisation, no gradient clipping, no saturation penalty.
+    # no normalisation, the authors' critic (the action at layer 2, one generator) and its initialisation, no
+    # gradient clipping, no saturation penalty.
     "paper": SDPGConfig(policy_hidden_sizes=(400, 300), critic_hidden_sizes=(400, 300), network="mlp",
-                        action_layer=2, noise_mode="add", normalization="none", policy_learning_rate=1e-4,
+                        action_layer=2, num_critics=1, noise_mode="add", normalization="none", policy_learning_rate=1e-4,
                         critic_learning_rate=1e-4, sigma=0.3, n_step=5, target_update_tau=0.001, dqda_clipping=None,
                         pre_tanh_penalty=0.0),
 }
