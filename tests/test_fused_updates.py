@@ -13,7 +13,10 @@ from agents.sdpg import SDPGBuilder, SDPGConfig
 from sdpg_control.experiments import Experiment, ExperimentConfig
 from sdpg_control.testing import agents as agent_testing
 
-SDPG_TINY = SDPGConfig(policy_hidden_sizes=(16, 16), critic_hidden_sizes=(16, 12), num_samples=7, batch_size=8)
+# one generator (the recipe has two): the fused scan and the delay do not depend on it, and the twin runs twice the
+# critic; the twin variant is its own case
+SDPG_TINY = SDPGConfig(policy_hidden_sizes=(16, 16), critic_hidden_sizes=(16, 12), num_samples=7, batch_size=8,
+                       num_critics=1)
 D4PG_TINY = D4PGConfig(policy_hidden_sizes=(16, 16), critic_hidden_sizes=(16, 16), num_atoms=11, vmin=-10.0,
                        vmax=10.0, batch_size=8, target_update_period=2)
 BUILDERS = {"sdpg": lambda: SDPGBuilder(SDPG_TINY), "d4pg": lambda: D4PGBuilder(D4PG_TINY),

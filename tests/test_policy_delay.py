@@ -17,7 +17,9 @@ from sdpg_control import learners
 from sdpg_control.experiments import config as experiment_config
 from sdpg_control.testing import agents as agent_testing
 
-SDPG_TINY = SDPGConfig(policy_hidden_sizes=(16, 16), critic_hidden_sizes=(16, 12), num_samples=7, batch_size=8)
+# one generator (the recipe has two): the delay does not depend on it, and two generators run the critic twice
+SDPG_TINY = SDPGConfig(policy_hidden_sizes=(16, 16), critic_hidden_sizes=(16, 12), num_samples=7, batch_size=8,
+                       num_critics=1)
 D4PG_TINY = D4PGConfig(policy_hidden_sizes=(16, 16), critic_hidden_sizes=(16, 16), num_atoms=11, vmin=-10.0,
                        vmax=10.0, batch_size=8)
 
