@@ -14,9 +14,22 @@ import importlib.util
 import io
 import json
 import os
+import subprocess
 import sys
 
 from absl import flags
+
+
+def run_cases(script: str, cases, folder) -> list:
+  """For the tests: each command line of ``cases`` through ``script``'s checks in one subprocess run in ``folder``
+  (a pathlib.Path); one ``{"code", "stderr", "created"}`` per case. Raises when the helper itself fails."""
+  (folder / "cases.json").write_text(json.dumps(cases))
+  env = {**os.environ, "MUJOCO_GL": "disable", "JAX_PLATFORMS": "cpu"}
+  result = subprocess.run([sys.executable, os.path.abspath(__file__), script, str(folder / "cases.json")], cwd=folder,
+                          env=env, capture_output=True, text=True, timeout=600)
+  if result.returncode != 0:
+    raise RuntimeError(f"tests/cli_refusals.py failed:\n{result.stderr[-3000:]}")
+  return json.loads(result.stdout)
 
 
 def main(script: str, cases_path: str) -> None:

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 import agents
+import cli_refusals  # noqa: E402  (pytest puts tests/ on sys.path: no __init__.py there)
 from agents.d4pg import D4PGConfig
 from agents.sdpg import SDPGConfig
 import risk
@@ -105,21 +106,10 @@ BAD_FLAGS = [
 ]
 
 
-def refusals(script, cases, folder):
-  """Each command line of ``cases`` through ``script``'s flag checks, all in one process (tests/cli_refusals.py):
-  one ``{"code", "stderr", "created"}`` per case."""
-  (folder / "cases.json").write_text(json.dumps(cases))
-  env = {**os.environ, "MUJOCO_GL": "disable", "JAX_PLATFORMS": "cpu"}
-  result = subprocess.run([PY, os.path.join(ROOT, "tests", "cli_refusals.py"), os.path.join(ROOT, "launch", script),
-                           str(folder / "cases.json")], cwd=folder, env=env, capture_output=True, text=True,
-                          timeout=600)
-  assert result.returncode == 0, result.stderr[-3000:]
-  return json.loads(result.stdout)
-
-
 @pytest.fixture(scope="module")
 def bad_flag_results(tmp_path_factory):
-  return refusals("run.py", [args for args, _ in BAD_FLAGS], tmp_path_factory.mktemp("bad_flags"))
+  return cli_refusals.run_cases(os.path.join(ROOT, "launch", "run.py"), [args for args, _ in BAD_FLAGS],
+                                tmp_path_factory.mktemp("bad_flags"))
 
 
 @pytest.mark.xdist_group("run_refusals")  # one worker runs the cases, so the fixture's one process serves them all

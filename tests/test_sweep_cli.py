@@ -6,6 +6,8 @@ import sys
 
 import pytest
 
+import cli_refusals  # noqa: E402  (pytest puts tests/ on sys.path: no __init__.py there)
+
 pytest.importorskip("ray")
 # One pytest-xdist worker runs every Ray test (scripts/test.sh: --dist loadgroup): one local Ray cluster at a time.
 pytestmark = pytest.mark.xdist_group("ray")
@@ -64,13 +66,7 @@ def sweep_refusals(tmp_path_factory):
   for name, (text, _) in GRIDS.items():
     (folder / name).write_text(text)
     cases.append([f"--sweep_dir={folder / 'sweep'}", f"--grid={folder / name}"])
-  (folder / "cases.json").write_text(json.dumps(cases))
-  env = {**os.environ, "MUJOCO_GL": "disable", "JAX_PLATFORMS": "cpu"}
-  result = subprocess.run([sys.executable, os.path.join(ROOT, "tests", "cli_refusals.py"),
-                           os.path.join(ROOT, "launch", "sweep.py"), str(folder / "cases.json")], cwd=folder, env=env,
-                          capture_output=True, text=True, timeout=600)
-  assert result.returncode == 0, result.stderr[-3000:]
-  return json.loads(result.stdout), folder
+  return cli_refusals.run_cases(os.path.join(ROOT, "launch", "sweep.py"), cases, folder), folder
 
 
 @pytest.mark.parametrize("case", range(len(BAD_SWEEPS) + len(GRIDS)),
