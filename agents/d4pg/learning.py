@@ -98,7 +98,9 @@ class D4PGLearner(learners.JaxLearner):
   """The shared learner shell, plus a warning when the target keeps falling off the support."""
 
   def __init__(self, networks: D4PGNetworks, config: D4PGConfig, risk_measure: RiskMeasure, key, sample):
-    super().__init__(make_update(networks, config, risk_measure), make_initial_state(networks, config, key), sample,
+    # One jitted program: op by op, the initialisation compiled some 70 tiny programs (13.5 s of a 16 s learner start).
+    initial_state = jax.jit(lambda k: make_initial_state(networks, config, k))(key)
+    super().__init__(make_update(networks, config, risk_measure), initial_state, sample,
                      {"policy": lambda s: s.policy_params, "critic": lambda s: s.critic_params},
                      make_diagnostics(networks, config, risk_measure))
     self._threshold = config.clipped_support_warning

@@ -2,6 +2,7 @@
 from typing import Callable, NamedTuple
 
 import haiku as hk
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -39,10 +40,10 @@ def make_networks(spec: EnvironmentSpec, config: D4PGConfig) -> D4PGNetworks:
   dummy_o = np.zeros((1, spec.obs_dim), np.float32)
   dummy_a = np.zeros((1, act_dim), np.float32)
   return D4PGNetworks(
-      policy_init=lambda key: policy.init(key, dummy_o),
+      policy_init=jax.jit(lambda key: policy.init(key, dummy_o)),
       policy_pre_tanh=policy.apply,
       policy_apply=lambda params, o: jnp.tanh(policy.apply(params, o)),
-      critic_init=lambda key: critic.init(key, dummy_o, dummy_a),
+      critic_init=jax.jit(lambda key: critic.init(key, dummy_o, dummy_a)),
       critic_apply=critic.apply,
       atoms=jnp.linspace(config.vmin, config.vmax, config.num_atoms),
   )

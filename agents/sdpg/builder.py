@@ -1,4 +1,6 @@
 """Wires the SDPG config, networks, learner and policies together for the experiment driver."""
+import functools
+
 import jax
 import numpy as np
 
@@ -13,8 +15,14 @@ def generate_return_samples(networks, critic_params, observations, actions, seed
   """Any number of return samples of the trained critic (the paper's Figure 3: trained with 51, sampled with 200).
 
   observations [B, O], actions [B, A] -> z [B, K num_samples], sorted ascending: num_samples from each of the K =
-  ``num_critics`` generators, pooled (their equal-weight mixture, as the actor sees it).
+  ``num_critics`` generators, pooled (their equal-weight mixture, as the actor sees it). One jitted program per
+  (networks, num_samples, shapes); op by op, the critic compiled a tiny program per operation at every new shape.
   """
+  return _return_samples(networks, num_samples, critic_params, observations, actions, jax.numpy.asarray(seed))
+
+
+@functools.partial(jax.jit, static_argnums=(0, 1))
+def _return_samples(networks, num_samples, critic_params, observations, actions, seed):
   q = sample_noise(jax.random.PRNGKey(seed), (observations.shape[0], num_samples, networks.noise_dim))
   return jax.numpy.sort(networks.critic_apply(critic_params, observations, actions, q), axis=-1)
 

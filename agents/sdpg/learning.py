@@ -139,11 +139,15 @@ class SDPGLearner(learners.JaxLearner):
                                networks.act_dim)
     smoothing = config.target_policy_noise > 0.0
 
+    # One jitted program: op by op, the initialisation compiled some 70 tiny programs (13.5 s of a 16 s learner
+    # start, tiny networks, 2-core CPU).
+    initial_state = jax.jit(lambda key: make_initial_state(networks, config, key))(jax.random.PRNGKey(seed))
+
     def batch():
       return SDPGBatch(sample(), self._noise(), self._noise.smoothing() if smoothing else None)
 
     super().__init__(make_update(networks, config, risk_measure),
-                     make_initial_state(networks, config, jax.random.PRNGKey(seed)),
+                     initial_state,
                      batch,
                      {"policy": lambda s: s.policy_params, "critic": lambda s: s.critic_params},
                      make_diagnostics(networks, config, risk_measure))

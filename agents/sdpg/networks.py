@@ -187,10 +187,10 @@ def make_networks(spec: EnvironmentSpec, config: SDPGConfig) -> SDPGNetworks:
   dummy_a = np.zeros((1, act_dim), np.float32)
   dummy_q = np.zeros((1, 2, d), np.float32)
   return SDPGNetworks(
-      policy_init=lambda key: policy.init(key, dummy_o),
+      policy_init=jax.jit(lambda key: policy.init(key, dummy_o)),
       policy_pre_tanh=policy.apply,
       policy_apply=lambda params, o: jnp.tanh(policy.apply(params, o)),
-      critic_init=lambda key: critic.init(key, dummy_o, dummy_a, dummy_q),
+      critic_init=jax.jit(lambda key: critic.init(key, dummy_o, dummy_a, dummy_q)),
       critic_apply=critic.apply,
       noise_dim=d,
       act_dim=act_dim,
