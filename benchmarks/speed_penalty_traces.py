@@ -1,7 +1,7 @@
 """The trade-off a speed-penalty rule offers a *learned* runner: its policy at several throttles, on the physics.
 
   python benchmarks/speed_penalty_traces.py --workdir=runs/learning/cheetah_run/d4pg_neutral_seed0 \
-      --task=cheetah_run --throttles=1,0.8,0.6,0.4 --episodes=100 --out=benchmarks/results/speed_penalty_traces.json
+      --task=cheetah_run --throttles=1,0.8,0.7,0.6,0.4 --episodes=100 --out=benchmarks/results/speed_penalty_traces.json
 
 A throttled policy acts ``a = throttle * pi(o)`` (pi: the run's deterministic policy, each action held for the run's
 action repeat), so lower throttles give the slower, safer runners of the same gait. Each policy runs ``--episodes``
@@ -22,9 +22,11 @@ import numpy as np
 FLAGS = flags.FLAGS
 flags.DEFINE_string("workdir", None, "A run folder of launch/run.py (its latest checkpoint is the runner).")
 flags.DEFINE_string("task", "cheetah_run", "The plain task the runner runs (same spec as the run's).")
-flags.DEFINE_list("throttles", ["1", "0.8", "0.6", "0.4"], "Action scales in (0, 1].")
-flags.DEFINE_list("rules", ["2:0.05:-5", "2:0.002:-50", "3:0.01:-20", "3:0.005:-50", "4:0.01:-20", "4:0.005:-50"],
-                  "Penalty rules v_max:p:c; the first is sdpg_control.envs.risky's today.")
+flags.DEFINE_list("throttles", ["1", "0.8", "0.7", "0.6", "0.4"], "Action scales in (0, 1].")
+flags.DEFINE_list("rules", ["3:0.004:-40", "2:0.05:-5", "3:0.0025:-60", "3:0.002:-80", "3:0.003:-50", "2:0.002:-80",
+                            "2.5:0.0025:-60", "4:0.01:-20"],
+                  "Penalty rules v_max:p:c; the first is cheetah_run_risky's (sdpg_control.envs.risky), the second "
+                  "its rule before the retune.")
 flags.DEFINE_integer("episodes", 100, "Episodes per throttle on the physics.")
 flags.DEFINE_integer("draws", 20, "Penalty draws per recorded episode.")
 flags.DEFINE_integer("seed", 12345, "Seed of the start states and the penalty draws.")

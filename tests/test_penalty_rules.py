@@ -54,3 +54,20 @@ def test_run_folder_errors(tmp_path):
   (tmp_path / "config.json").write_text(json.dumps({"format": 2, "agent": "ppo", "experiment": {}, "agent_config": {}}))
   with pytest.raises(runs.RunFolderError, match="unknown agent 'ppo'; allowed: sdpg, d4pg"):
     runs.read(str(tmp_path))
+
+
+def test_cheetah_rule_is_the_one_the_committed_traces_support():
+  """cheetah_run_risky's rule is the first of benchmarks/results/speed_penalty_traces.json, and on that learned
+  runner's trajectories it offers the trade-off: full throttle has the higher mean but a lower CVaR-0.1 than some
+  slower throttle."""
+  from sdpg_control.envs import risky
+  root = os.path.join(os.path.dirname(__file__), "..")
+  with open(os.path.join(root, "benchmarks", "results", "speed_penalty_traces.json")) as f:
+    traces = json.load(f)
+  task = risky.RiskyCheetah()
+  rule = str(penalty_rules.Rule(task.v_max, task.prob, task.penalty))
+  assert traces["rows"][0]["rule"] == rule == "3:0.004:-40"
+  rows = {row["throttle"]: row for row in traces["rows"] if row["rule"] == rule}
+  full = rows.pop(1.0)
+  assert any(row["return_mean"] < full["return_mean"] and row["return_cvar_0.1"] > full["return_cvar_0.1"]
+             for row in rows.values())

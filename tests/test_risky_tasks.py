@@ -67,6 +67,10 @@ def test_point_mass_start_target_and_reward_shape():
   assert steps == 500
 
 
+# The rules the README's task table states (v_max m/s, p, penalty).
+RULES = {"cheetah_run_risky": (3.0, 0.004, -40.0), "walker_run_risky": (2.0, 0.05, -5.0)}
+
+
 @pytest.mark.parametrize("task, speed_of, set_speed", [
     ("cheetah_run_risky", lambda p: p.speed(), lambda p, v: p.named.data.qvel.__setitem__("rootx", v)),
     ("walker_run_risky", lambda p: p.horizontal_velocity(),
@@ -88,9 +92,11 @@ def test_locomotion_penalty_above_speed_threshold_only(task, speed_of, set_speed
   risky_steps = [f for f in fast if f[2]]
   hits = sum(f[1] for f in risky_steps)
   n = len(risky_steps)
-  assert n > 2500  # the speed stayed above v_max = 2 m/s almost always
-  # p = 0.05: n * 0.05 expected (about 140 of 2900), 4 sigma about 47.
-  assert abs(hits - 0.05 * n) <= _binomial_tolerance(n, 0.05)
+  assert n > 2500  # the speed stayed above v_max (3 m/s for the cheetah, 2 for the walker) almost always
+  # The walker's p = 0.05: n * 0.05 expected (about 140 of 2900), 4 sigma about 47. The cheetah's p = 0.004: about
+  # 12 of 2900, 4 sigma about 14 (the old rule's 0.05 would give about 145, far outside).
+  assert (inner.v_max, inner.prob, inner.penalty) == RULES[task]
+  assert abs(hits - inner.prob * n) <= _binomial_tolerance(n, inner.prob)
   assert all(r == inner.penalty for r, hit, _ in fast if hit)
   assert not any(hit for _, hit, is_risky in fast if not is_risky)
 

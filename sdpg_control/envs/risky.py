@@ -18,8 +18,16 @@ Per-step rewards of the Control Suite lie in [0, 1]; the penalties below are siz
 
 ``cheetah_run_risky`` / ``walker_run_risky`` (after O-RAAC's Half-Cheetah):
   the task's own reward, except that at every control step with the forward speed above ``v_max`` the reward is
-  replaced, with probability p = 0.05, by the penalty -5. ``v_max`` = 2 m/s for the cheetah (its reward is speed/10
-  below 10 m/s, so a step at 2 m/s earns 0.2), 2 m/s for the walker (reward 1 needs 8 m/s).
+  replaced, with probability p, by the penalty c. The cheetah: ``v_max`` = 3 m/s, p = 0.004, c = -40 (its reward is
+  speed/10 below 10 m/s, so a step at 3 m/s earns 0.3). Retuned on a learned runner's own trajectories
+  (``benchmarks/speed_penalty_traces.py``, D4PG's cheetah_run policy at 100k frames, 100 episodes x 20 draws per
+  throttle, ``benchmarks/results/speed_penalty_traces.md``): at full throttle (3.8 m/s) mean 251.8 and CVaR-0.1
+  98.8 with 3.3 penalties per episode, at throttle 0.6 (1.9 m/s, never above 3 m/s) mean 186.3 and CVaR-0.1 169.3,
+  so the faster runner has the higher mean and the lower tail (a penalty costs 0.16 per fast step on average, a
+  runner gains about 0.2 per step by running at 3.8 m/s instead of 1.9). The rule before (2 m/s, p = 0.05, -5)
+  penalised 44 steps of every fast episode: its tail was nearly its mean, and only a crawl below 2 m/s improved it
+  (throttle 0.4: 89.2 / 87.1 against 148.6 / 71.0 at full throttle; 0.6 and 0.8 were lower on both). The walker
+  keeps ``v_max`` = 2 m/s, p = 0.05, c = -5 (reward 1 needs 8 m/s); no learned walker runner has tested it.
 """
 import numpy as np
 from dm_control.rl import control
@@ -76,7 +84,7 @@ class RiskyPointMass(_Penalty, point_mass.PointMass):
 class RiskyCheetah(_Penalty, cheetah.Cheetah):
   """``cheetah_run`` where steps faster than ``v_max`` may be penalised (module docstring)."""
 
-  def __init__(self, v_max: float = 2.0, prob: float = 0.05, penalty: float = -5.0, random=None):
+  def __init__(self, v_max: float = 3.0, prob: float = 0.004, penalty: float = -40.0, random=None):
     self.v_max, self.prob, self.penalty = float(v_max), float(prob), float(penalty)
     super().__init__(random=random)
 
@@ -121,7 +129,7 @@ def _walker_run_risky(seed, task_kwargs):
 
 RISKY_TASKS = {
     "point_mass_risky": (_point_mass_risky, "point mass crossing a penalty band (p=0.03, -20 per step) or going around it"),
-    "cheetah_run_risky": (_cheetah_run_risky, "cheetah_run; above 2 m/s the reward is -5 with p=0.05"),
+    "cheetah_run_risky": (_cheetah_run_risky, "cheetah_run; above 3 m/s the reward is -40 with p=0.004"),
     "walker_run_risky": (_walker_run_risky, "walker_run; above 2 m/s the reward is -5 with p=0.05"),
 }
 
