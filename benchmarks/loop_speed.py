@@ -3,6 +3,11 @@ into environment, acting, learner updates and everything else.
 
   python benchmarks/loop_speed.py --out=benchmarks/results/loop_speed.json
   python benchmarks/loop_speed.py --preset=control --updates_per_frame=1 --updates_per_call=1,auto
+  python benchmarks/loop_speed.py --preset=control --updates_per_frame=1 --risks=cvar0.1,cvar:0.05..1 --rounds=3
+
+``--risks`` measures each agent at each actor risk spec (a range, e.g. ``cvar:0.05..1``, is issue 17's conditioned
+actor: the level rides in the observation and every replay batch is relabelled with fresh levels), alternating
+within each of ``--rounds`` rounds so that the specs see the same machine load.
 
 ``--preset=paper`` (the default): 400-300, batch 256, 51 samples / atoms, no action repeat; ``--preset=control``:
 the recipe (256-256 LayerNorm, action repeat 2). At each replay ratio (updates per frame; 0.125 is Acme's
@@ -15,6 +20,7 @@ limiter, the progress bookkeeping.
 """
 import csv
 import dataclasses
+import itertools
 import json
 import os
 import platform
@@ -22,6 +28,7 @@ import tempfile
 import time
 
 from absl import app, flags
+import numpy as np
 
 FLAGS = flags.FLAGS
 flags.DEFINE_list("agents", ["sdpg", "d4pg"], "Agents.")
@@ -34,14 +41,17 @@ flags.DEFINE_integer("warmup", 2000, "Env steps before the timed window (learnin
 flags.DEFINE_integer("steps", 2000, "Env steps in the timed window (whole 1000-step episodes).")
 flags.DEFINE_string("task", "walker_walk", "Task.")
 flags.DEFINE_string("config", "", "Agent config overrides, as launch/run.py --config (e.g. policy_delay=2).")
+flags.DEFINE_list("risks", ["neutral"], "Actor risk specs to measure (a range: the conditioned actor).")
+flags.DEFINE_integer("rounds", 1, "Rounds; every (ratio, K, agent, risk) is measured once per round, in order.")
 flags.DEFINE_string("out", "", "Write the results as JSON here.")
 
 
-def measure(agent: str, updates_per_frame: float, updates_per_call) -> dict:
+def measure(agent: str, updates_per_frame: float, updates_per_call, risk_spec: str = "neutral") -> dict:
   import agents
   from sdpg_control.experiments import Experiment, ExperimentConfig
   from sdpg_control.experiments.config import PRESETS, override_config
-  config = ExperimentConfig(task=FLAGS.task, agent=agent, seed=0, num_steps=FLAGS.warmup, eval_every=10 ** 9,
+  config = ExperimentConfig(task=FLAGS.task, agent=agent, risk=risk_spec, seed=0, num_steps=FLAGS.warmup,
+                            eval_every=10 ** 9,
                             eval_episodes=1, updates_per_frame=updates_per_frame,
                             action_repeat=PRESETS[FLAGS.preset]["action_repeat"], checkpoint_every=10 ** 9,
                             learner_log_every=10 ** 9, updates_per_call=updates_per_call,
@@ -62,7 +72,8 @@ def measure(agent: str, updates_per_frame: float, updates_per_call) -> dict:
   split = {key: sum(float(r[f"{key}_seconds"]) for r in rows) for key in ("env", "actor", "update")}
   steps = sum(int(r["episode_length"]) for r in rows)
   other = wall - sum(split.values())
-  return {"agent": agent, "preset": FLAGS.preset, "config": FLAGS.config, "updates_per_frame": updates_per_frame,
+  return {"agent": agent, "risk": risk_spec, "preset": FLAGS.preset, "config": FLAGS.config,
+          "updates_per_frame": updates_per_frame,
           "updates_per_call": config.resolved_updates_per_call, "update_period": FLAGS.update_period,
           "env_steps": steps,
           "updates": experiment.counter.get("learner_steps"), "wall_seconds": wall,
@@ -70,23 +81,43 @@ def measure(agent: str, updates_per_frame: float, updates_per_call) -> dict:
           "update_seconds": split["update"], "other_seconds": other, "other_fraction": other / wall}
 
 
+def risk_time_ratios(results, baseline: str) -> dict:
+  """Per (agent, ratio, K, risk != baseline): the wall time per frame relative to ``baseline``'s in the same round,
+  one value per round (``baseline`` env steps/s over the risk's)."""
+  by_key = {(r["round"], r["agent"], r["updates_per_frame"], r["updates_per_call"], r["risk"]): r for r in results}
+  ratios = {}
+  for (round_, agent, upf, k, risk_spec), r in sorted(by_key.items()):
+    base = by_key.get((round_, agent, upf, k, baseline))
+    if risk_spec != baseline and base is not None:
+      ratios.setdefault(f"{agent} {risk_spec} at {upf:g} updates/frame, K {k}", []).append(
+          base["env_steps_per_second"] / r["env_steps_per_second"])
+  return ratios
+
+
 def main(argv):
   del argv
   import jax
   results = []
-  for ratio in FLAGS.updates_per_frame:
-    for k in FLAGS.updates_per_call:
-      for agent in FLAGS.agents:
-        r = measure(agent, float(ratio), None if k == "auto" else int(k))
-        results.append(r)
-        print(f"{agent} ({FLAGS.preset}) at {float(ratio):g} updates/frame, K {r['updates_per_call']}, P "
-              f"{FLAGS.update_period}: {r['env_steps_per_second']:.1f} env steps/s; "
-              f"env {r['env_seconds']:.1f} s, acting {r['acting_seconds']:.1f} s, updates "
-              f"{r['update_seconds']:.1f} s, other {r['other_seconds']:.2f} s ({100 * r['other_fraction']:.1f}%) of "
-              f"{r['wall_seconds']:.1f} s", flush=True)
+  grid = itertools.product(range(FLAGS.rounds), FLAGS.updates_per_frame, FLAGS.updates_per_call, FLAGS.agents,
+                           FLAGS.risks)
+  for round_, ratio, k, agent, risk_spec in grid:
+    r = measure(agent, float(ratio), None if k == "auto" else int(k), risk_spec)
+    r["round"] = round_
+    results.append(r)
+    print(f"round {round_}: {agent} {risk_spec} ({FLAGS.preset}) at {float(ratio):g} updates/frame, K "
+          f"{r['updates_per_call']}, P {FLAGS.update_period}: {r['env_steps_per_second']:.1f} env steps/s; "
+          f"env {r['env_seconds']:.1f} s, acting {r['acting_seconds']:.1f} s, updates "
+          f"{r['update_seconds']:.1f} s, other {r['other_seconds']:.2f} s ({100 * r['other_fraction']:.1f}%) of "
+          f"{r['wall_seconds']:.1f} s", flush=True)
+  ratios = risk_time_ratios(results, FLAGS.risks[0])
+  for key, values in ratios.items():
+    print(f"{key}: training time / {FLAGS.risks[0]}'s, median {np.median(values):.3f} over rounds "
+          f"({', '.join(f'{v:.3f}' for v in values)})")
   if FLAGS.out:
     with open(FLAGS.out, "w") as f:
-      json.dump({"results": results, "task": FLAGS.task, "warmup": FLAGS.warmup, "steps": FLAGS.steps,
+      json.dump({"results": results, "time_ratios_to_first_risk": {
+                     key: {"median": float(np.median(v)), "rounds": v} for key, v in ratios.items()},
+                 "task": FLAGS.task, "warmup": FLAGS.warmup, "steps": FLAGS.steps,
                  "machine": f"{platform.machine()}, {os.cpu_count()} CPUs", "jax": jax.__version__,
                  "date": time.strftime("%Y-%m-%d")}, f, indent=2)
 
