@@ -30,7 +30,7 @@ class D4PGBuilder(AgentBuilder):
 
   def __init__(self, config: D4PGConfig = D4PGConfig()):
     super().__init__(config)
-    self._critic_probs = {}  # id(networks) -> jitted softmax of the critic's logits
+    self._critic_probs = {}  # (obs_dim, act_dim) -> jitted softmax of the critic's logits, as networks()
 
   def make_networks(self, spec):
     return make_networks(spec, self.config)
@@ -46,8 +46,8 @@ class D4PGBuilder(AgentBuilder):
 
   def return_distribution(self, spec, critic_params, observations, actions, seed, num_samples=None):
     del seed, num_samples  # the categorical critic has a fixed resolution
-    networks = self.networks(spec)
-    if id(networks) not in self._critic_probs:  # one jitted program, not a tiny one per operation
-      self._critic_probs[id(networks)] = jax.jit(lambda p, o, a: jax.nn.softmax(networks.critic_apply(p, o, a)))
-    probs = self._critic_probs[id(networks)](critic_params, observations, actions)
+    networks, key = self.networks(spec), (spec.obs_dim, spec.act_dim)
+    if key not in self._critic_probs:  # one jitted program, not a tiny one per operation
+      self._critic_probs[key] = jax.jit(lambda p, o, a: jax.nn.softmax(networks.critic_apply(p, o, a)))
+    probs = self._critic_probs[key](critic_params, observations, actions)
     return ReturnDistribution(probs=np.asarray(probs), atoms=np.asarray(networks.atoms))

@@ -98,7 +98,8 @@ class D4PGLearner(learners.JaxLearner):
   """The shared learner shell, plus a warning when the target keeps falling off the support."""
 
   def __init__(self, networks: D4PGNetworks, config: D4PGConfig, risk_measure: RiskMeasure, key, sample):
-    # One jitted program: op by op, the initialisation compiled some 70 tiny programs (13.5 s of a 16 s learner start).
+    # One jitted program: op by op, the initialisation compiled a tiny program per operation (a tiny SDPG learner:
+    # some 70, 13.5 s of its 16.4 s start on a 2-core CPU).
     initial_state = jax.jit(lambda k: make_initial_state(networks, config, k))(key)
     super().__init__(make_update(networks, config, risk_measure), initial_state, sample,
                      {"policy": lambda s: s.policy_params, "critic": lambda s: s.critic_params},
