@@ -80,6 +80,8 @@ def train_and_evaluate(task, agent, risk_spec, seed, num_steps, log):
     if sweep.has_checkpoint(workdir):
       command.append("--resume")
     else:
+      if sweep.discard_unresumable(workdir):
+        log(f"{name} died before its first checkpoint: starting it over")
       overrides = FLAGS.sdpg_config if agent == "sdpg" else FLAGS.d4pg_config
       command += [f"--task={task}", f"--risk={risk_spec}", f"--seed={seed}", f"--agent={agent}",
                   f"--eval_every={FLAGS.eval_every}", "--eval_episodes=10", "--checkpoint_every=10000"]

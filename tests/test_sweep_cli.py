@@ -90,3 +90,16 @@ def test_sweep_of_two_tasks_two_risks_two_seeds(tmp_path):
   rows = (sweep_dir / "summary.csv").read_text().strip().splitlines()
   assert len(rows) == 1 + 4  # header, 2 tasks x 2 risk specs
   assert all(",2,200," in row for row in rows[1:])  # 2 seeds, 200 env steps each
+
+
+def test_a_run_that_died_before_its_first_checkpoint_is_discarded_and_one_with_a_checkpoint_kept(tmp_path):
+  from sdpg_control.experiments import sweep as sweeps
+  died, kept = tmp_path / "died", tmp_path / "kept"
+  for folder in (died, kept):
+    folder.mkdir()
+    (folder / "config.json").write_text("{}")  # what launch/run.py writes first; it refuses such a folder without --resume
+  (kept / "checkpoints").mkdir()
+  (kept / "checkpoints" / "ckpt_00010000.npz").write_bytes(b"x")
+  assert sweeps.discard_unresumable(str(died)) and not died.exists()
+  assert not sweeps.discard_unresumable(str(kept)) and (kept / "config.json").exists()
+  assert not sweeps.discard_unresumable(str(tmp_path / "never_started"))

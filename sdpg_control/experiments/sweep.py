@@ -70,6 +70,17 @@ def has_checkpoint(workdir: str) -> bool:
   return os.path.isdir(directory) and any(n.endswith(".npz") for n in os.listdir(directory))
 
 
+def discard_unresumable(workdir: str) -> bool:
+  """Removes a run folder that died before its first checkpoint (nothing in it can be resumed); True if removed.
+
+  Such a folder still holds ``config.json``, so ``launch/run.py`` would refuse to start over in it.
+  """
+  if os.path.exists(workdir) and not has_checkpoint(workdir):
+    shutil.rmtree(workdir)
+    return True
+  return False
+
+
 def trial_state(trial: Trial) -> str:
   """"finished", "interrupted" (has checkpoints, not finished) or "new"."""
   if finished_steps(trial.workdir) >= trial.experiment.num_steps:
@@ -85,8 +96,8 @@ def run_trial(trial: Trial) -> dict:
   state = trial_state(trial)
   if state == "finished":
     return {"status": "skipped", "env_steps": finished_steps(trial.workdir)}
-  if state == "new" and os.path.exists(trial.workdir):
-    shutil.rmtree(trial.workdir)  # it died before its first checkpoint: nothing to resume from
+  if state == "new":
+    discard_unresumable(trial.workdir)
   experiment = Experiment(trial.experiment, trial.builder_factory(), trial.workdir, progress=False)
   if state == "interrupted":
     experiment.restore()
