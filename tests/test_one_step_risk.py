@@ -16,6 +16,9 @@ from sdpg_control.testing import bandit
 # and every actor chose right. D4PG's categorical critic reached -4.9 / -4.8 / -4.9 at lr 1e-3 (at 3e-3 its mean
 # estimate of the gamble swung between -0.2 and 1.1 and its neutral actor wandered).
 UPDATES = 4000
+# The updates run FUSED per jitted call (lax.scan; the same computation as one call each, tests/test_fused_updates.py):
+# 1000 SDPG updates took 18.7 s one per call against 14.5 s fused by 50, D4PG's 5.7 s against 3.2 s (on 2 busy cores).
+FUSED = 50
 SMALL = {"policy_hidden_sizes": (32, 32), "critic_hidden_sizes": (32, 32), "batch_size": 64, "min_replay_size": 64,
          "policy_learning_rate": 1e-3}
 AGENT_CONFIGS = {
@@ -31,8 +34,8 @@ def trained_action(agent: str, risk_spec: str, seed: int = 0) -> float:
   spec = bandit.bandit_spec()
   data = bandit.bandit_transitions(4096, seed)
   learner = builder.make_learner(spec, risk.parse(risk_spec), seed, bandit.sampler(data, config.batch_size, seed))
-  for _ in range(UPDATES):
-    learner.step()
+  learner.updates_per_call = FUSED
+  learner.step_many(UPDATES)
   policy = builder.make_policy(spec, evaluation=True)
   params = learner.get_variables(["policy"])[0]
   return float(np.asarray(policy(params, None, np.ones(1, np.float32)))[0])
@@ -76,8 +79,8 @@ def conditioned_actions(agent: str, levels, seed: int = 0):
   sample = bandit.sampler(data, config.batch_size, seed)
   rng = np.random.default_rng(seed + 100)
   learner = builder.make_learner(spec, measure, seed, lambda: conditioning.relabel(sample(), measure, rng))
-  for _ in range(UPDATES):
-    learner.step()
+  learner.updates_per_call = FUSED
+  learner.step_many(UPDATES)
   policy = builder.make_policy(spec, evaluation=True)
   params = learner.get_variables(["policy"])[0]
   return [float(np.asarray(policy(params, None, np.array([1.0, conditioning.feature(measure, level)],
