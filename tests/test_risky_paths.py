@@ -1,0 +1,43 @@
+"""benchmarks/risky_path_stats.py (risky_paths.py's numbers): one episode's path through or around the band, by hand."""
+import importlib.util
+import os
+import sys
+
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def load_module():
+  if "risky_path_stats" not in sys.modules:
+    spec = importlib.util.spec_from_file_location("risky_path_stats",
+                                                  os.path.join(ROOT, "benchmarks", "risky_path_stats.py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    sys.modules["risky_path_stats"] = module
+  return sys.modules["risky_path_stats"]
+
+
+def test_a_path_through_the_band_and_one_around_it():
+  module = load_module()
+  # Straight along y = 0.1 from x = -0.1 to 0.3 in steps of 0.1: x = -0.1, 0, 0.1, 0.2, 0.3. Only x = 0 is in the band
+  # (|x| <= 0.05, |y| <= 0.24), and its reward is the penalty -20; the others earn 1.
+  through = np.array([[-0.1, 0.1], [0.0, 0.1], [0.1, 0.1], [0.2, 0.1], [0.3, 0.1]])
+  rewards = np.array([1.0, -20.0, 1.0, 1.0, 1.0])
+  band = np.array([False, True, False, False, False])
+  stats = module.path_stats(through, rewards, band, penalty=-20.0, goal_x=0.25, band_half_height=0.24)
+  # return 4 * 1 - 20 = -16; crossing at step 1 (x = 0) with |y| = 0.1 (inside 0.24: not around); the one band step
+  # was reached by a move of 0.1; x >= 0.25 first at step 4, so 5 steps
+  assert stats == {"return": -16.0, "penalties": 1, "band_steps": 1, "entered_band": True, "crossing_abs_y": 0.1,
+                   "went_around": False, "band_speed": 0.1, "steps_to_goal": 5}
+  # The same x at y = 0.27 (the gap by the wall): no band step, no speed in it, crossed around
+  around = through + np.array([0.0, 0.17])
+  stats_around = module.path_stats(around, np.ones(5), np.zeros(5, bool), -20.0, 0.25, 0.24)
+  assert stats_around["went_around"] and not stats_around["entered_band"] and np.isnan(stats_around["band_speed"])
+  assert np.isclose(stats_around["crossing_abs_y"], 0.27) and stats_around["return"] == 5.0
+  row = module.summarise([stats, stats_around])
+  # means of the two: return (-16 + 5) / 2 = -5.5; CVaR-0.1 of two returns is the lower one, -16; band speed ignores
+  # the episode without band steps: 0.1
+  assert row["return_mean"] == -5.5 and row["return_cvar_0.1"] == -16.0 and np.isclose(row["band_speed"], 0.1)
+  assert row["went_around_share"] == 0.5 and row["penalties_per_episode"] == 0.5
+  assert "| a | -5.5 | -16.0 | 0.50 |" in module.markdown([{"run": "a", **row}])
