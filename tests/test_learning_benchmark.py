@@ -1,7 +1,6 @@
 """benchmarks/learning.py: the evaluation table and the published-curve interpolation, on a hand-made sweep."""
 import csv
 import gzip
-import importlib.util
 import json
 import os
 import subprocess
@@ -10,18 +9,13 @@ import sys
 import numpy as np
 import pytest
 
+import benchmark_modules  # noqa: E402  (pytest puts tests/ on sys.path: no __init__.py there)
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def load_module():
-  """benchmarks/learning.py as a module, loaded once (its absl flags can be defined only once per process)."""
-  if "learning_benchmark" not in sys.modules:
-    spec = importlib.util.spec_from_file_location("learning_benchmark",
-                                                  os.path.join(ROOT, "benchmarks", "learning.py"))
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    sys.modules["learning_benchmark"] = module
-  return sys.modules["learning_benchmark"]
+  return benchmark_modules.load("learning.py", "learning_benchmark")
 
 
 HEADER = ["env_steps", "learner_steps", "episodes", "return_mean", "return_std", "return_min", "return_cvar_0.1"]
@@ -177,16 +171,7 @@ def test_ablation_table_against_the_recipe(tmp_path):
 
 
 def test_option_update_variants_parse_and_bad_ones_are_refused():
-  sys.path.insert(0, os.path.join(ROOT, "benchmarks"))
-  try:
-    if "option_update" not in sys.modules:  # its absl flags can be defined once per process
-      spec = importlib.util.spec_from_file_location("option_update", os.path.join(ROOT, "benchmarks",
-                                                                                   "option_update.py"))
-      sys.modules["option_update"] = importlib.util.module_from_spec(spec)
-      spec.loader.exec_module(sys.modules["option_update"])
-  finally:
-    sys.path.remove(os.path.join(ROOT, "benchmarks"))
-  parse = sys.modules["option_update"].parse_variants
+  parse = benchmark_modules.load("option_update.py", "option_update").parse_variants
   assert parse("recipe:; twin:num_critics=2,batch_size=8") == {"recipe": "", "twin": "num_critics=2,batch_size=8"}
   with pytest.raises(ValueError, match="name:overrides"):
     parse("recipe")

@@ -1,23 +1,14 @@
 """benchmarks/tradeoff_stats.py (risk_tradeoff.py's statistics): the paired bootstrap of risk-averse minus neutral,
 the comparison rows and the per-level rows of a conditioned run."""
-import importlib.util
-import os
-import sys
-
 import numpy as np
 import pytest
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+import benchmark_modules  # noqa: E402  (pytest puts tests/ on sys.path: no __init__.py there)
 
 
 def load_module():
-  """benchmarks/tradeoff_stats.py as a module (it defines no flags, so it loads beside the other benchmarks)."""
-  if "tradeoff_stats" not in sys.modules:
-    spec = importlib.util.spec_from_file_location("tradeoff_stats", os.path.join(ROOT, "benchmarks", "tradeoff_stats.py"))
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    sys.modules["tradeoff_stats"] = module
-  return sys.modules["tradeoff_stats"]
+  """benchmarks/tradeoff_stats.py (it defines no flags, so it loads beside the other benchmarks)."""
+  return benchmark_modules.load("tradeoff_stats.py", "tradeoff_stats")
 
 
 def test_paired_bootstrap_by_hand():

@@ -1,21 +1,11 @@
 """benchmarks/risky_path_stats.py (risky_paths.py's numbers): one episode's path through or around the band, by hand."""
-import importlib.util
-import os
-import sys
-
 import numpy as np
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+import benchmark_modules  # noqa: E402  (pytest puts tests/ on sys.path: no __init__.py there)
 
 
 def load_module():
-  if "risky_path_stats" not in sys.modules:
-    spec = importlib.util.spec_from_file_location("risky_path_stats",
-                                                  os.path.join(ROOT, "benchmarks", "risky_path_stats.py"))
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    sys.modules["risky_path_stats"] = module
-  return sys.modules["risky_path_stats"]
+  return benchmark_modules.load("risky_path_stats.py", "risky_path_stats")
 
 
 def test_a_path_through_the_band_and_one_around_it():
