@@ -33,8 +33,12 @@ def plot(paths, band_half_width, band_half_height, out):
   import matplotlib
   matplotlib.use("Agg")
   import matplotlib.pyplot as plt
-  fig, axes = plt.subplots(1, len(paths), figsize=(3.2 * len(paths), 3.4), squeeze=False)
-  for ax, (name, runs) in zip(axes[0], paths.items()):
+  cols = min(4, len(paths))
+  rows = -(-len(paths) // cols)
+  fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 3.4 * rows), squeeze=False)
+  for ax in axes.flat[len(paths):]:
+    ax.axis("off")
+  for ax, (name, runs) in zip(axes.flat, paths.items()):
     ax.add_patch(plt.Rectangle((-band_half_width, -band_half_height), 2 * band_half_width, 2 * band_half_height,
                                color="tab:red", alpha=0.25))
     for p in runs:
