@@ -41,6 +41,11 @@ def paired_bootstrap(differences, num_resamples: int = 10000, level: float = 0.9
   return float(d.mean()), float(np.quantile(means, alpha)), float(np.quantile(means, 1.0 - alpha))
 
 
+# Below 3 seeds a percentile bootstrap of the mean is only the seeds' range (one seed: a point; two: [d1, d2]), so no
+# interval is claimed to exclude 0 (it is still written).
+MIN_SEEDS = 3
+
+
 def compare(rows, baseline: str = "neutral", metrics=COMPARED, num_resamples: int = 10000):
   """Rows of comparison.csv: for each (task, agent, risk != baseline, metric), risk minus baseline over the seeds
   that both have, paired by seed (the same seed trains both in the same environment draws)."""
@@ -60,7 +65,7 @@ def compare(rows, baseline: str = "neutral", metrics=COMPARED, num_resamples: in
                   "baseline_mean": float(np.mean([base[s][metric] for s in seeds])),
                   "risk_mean": float(np.mean([other[s][metric] for s in seeds])),
                   "difference": diff, "ci_low": low, "ci_high": high,
-                  "excludes_zero": bool(low > 0.0 or high < 0.0)})
+                  "excludes_zero": bool(len(seeds) >= MIN_SEEDS and (low > 0.0 or high < 0.0))})
   return out
 
 
@@ -102,4 +107,5 @@ def comparison_markdown(comparison) -> str:
     lines.append(f"| {c['task']} | {c['agent']} | {c['risk']} | {c['metric']} | {c['seeds']} | "
                  f"{c['baseline_mean']:.2f} | {c['risk_mean']:.2f} | {c['difference']:+.2f}{mark} | "
                  f"[{c['ci_low']:+.2f}, {c['ci_high']:+.2f}] |")
-  return "\n".join(lines) + "\n\n(* the interval excludes 0; paired by seed, percentile bootstrap over seeds)\n"
+  return "\n".join(lines) + ("\n\n(* the interval excludes 0; paired by seed, percentile bootstrap over seeds; "
+                              f"never marked below {MIN_SEEDS} seeds, where it is only the seeds' range)\n")

@@ -50,6 +50,11 @@ def test_compare_pairs_seeds_and_flags_intervals_that_exclude_zero():
   entry = module.compare(rows, num_resamples=4000)[0]
   assert (entry["ci_low"], entry["ci_high"]) == (-1.0, 1.0) and not entry["excludes_zero"]
   assert "[-1.00, +1.00]" in module.comparison_markdown([entry])
+  # Two seeds that agree (+1, +2): the "interval" [1, 2] is their range; below 3 seeds nothing is marked.
+  rows[2:] = [_row("pm", "d4pg", "wang-0.75", 0, 1.0, 1.0, 0.0), _row("pm", "d4pg", "wang-0.75", 1, 2.0, 2.0, 0.0)]
+  entry = module.compare(rows, num_resamples=4000)[0]
+  assert (entry["ci_low"], entry["ci_high"]) == (1.0, 2.0) and not entry["excludes_zero"]
+  assert "+1.50 |" in module.comparison_markdown([entry])
 
 
 def test_a_conditioned_run_gives_one_row_per_level(tmp_path):
