@@ -24,7 +24,8 @@ named ``<range>@<level>``, compared with the neutral arm like any other. Issue 1
   python benchmarks/risk_tradeoff.py --risks=neutral,cvar0.1,cvar0.25,cvar:0.05..1 --levels=0.1,0.25,1
 
 Resumable: a run with a final ``eval_report.json`` of the requested length is not trained again, one with
-checkpoints is resumed (``--resume``), and an evaluation already written is reused. Runs go ``--jobs`` at a time.
+checkpoints is resumed (``--resume``), one that died before its first checkpoint is started over, and an evaluation
+already written is reused. Runs go ``--jobs`` at a time.
 The earlier SDPG-only result (before the recipe) is in ``benchmarks/results/risk_tradeoff_before_recipe/``.
 """
 import concurrent.futures
