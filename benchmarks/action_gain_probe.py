@@ -39,6 +39,7 @@ def main(argv):
   import risk
   from agents import runs
   from sdpg_control import envs, specs
+  from sdpg_control.experiments import sweep
 
   try:
     gains = [float(g) for g in FLAGS.gains]
@@ -105,9 +106,7 @@ def main(argv):
     summary = {"command": "python " + " ".join(sys.argv), "checkpoint": checkpoint, "task": task,
                "episodes": FLAGS.episodes, "states": len(states), "rows": rows}
     for name, content in ((FLAGS.out, json.dumps(summary, indent=2)), (os.path.splitext(FLAGS.out)[0] + ".md", text)):
-      with open(name + ".tmp", "w") as f:
-        f.write(content)
-      os.replace(name + ".tmp", name)
+      sweep.atomic_write(name, content)
 
 
 if __name__ == "__main__":

@@ -56,6 +56,7 @@ def main(argv):
   import risk
   from agents import runs
   from sdpg_control import envs, specs
+  from sdpg_control.experiments import sweep
 
   rows, paths = [], {}
   for workdir in FLAGS.workdirs:
@@ -95,9 +96,7 @@ def main(argv):
                "rows": rows}
     base = os.path.splitext(FLAGS.out)[0]
     for name, content in ((FLAGS.out, json.dumps(summary, indent=2)), (base + ".md", text)):
-      with open(name + ".tmp", "w") as f:
-        f.write(content)
-      os.replace(name + ".tmp", name)
+      sweep.atomic_write(name, content)
     from sdpg_control.envs.risky import RiskyPointMass
     plot(paths, RiskyPointMass.band_half_width, RiskyPointMass.band_half_height, base + ".png")
 
