@@ -35,6 +35,22 @@ def sample_ranks(z):
   return jnp.sum(below | tie_before, axis=-1)
 
 
+def sort_samples(z):
+  """``jnp.sort(z, axis=-1)`` without XLA's comparator sort up to ``RANK_BY_COUNTING_MAX`` samples: [..., N] -> [..., N].
+
+  Each sample is written to its rank (:func:`sample_ranks`, a permutation: ties broken by position), so every output
+  is one of the inputs, unchanged, and the gradient of an output flows to the sample that holds that rank. Counting
+  and one scatter take about a quarter of the sort's time on XLA CPU at N = 51. A row with a NaN comes back all NaN
+  (its comparisons are false, so its ranks are no permutation).
+  """
+  n = z.shape[-1]
+  if n > RANK_BY_COUNTING_MAX:
+    return jnp.sort(z, axis=-1)
+  rows, ranks = z.reshape(-1, n), sample_ranks(z).reshape(-1, n)
+  placed = jax.vmap(lambda r, x: jnp.zeros_like(x).at[r].set(x, unique_indices=True))(ranks, rows).reshape(z.shape)
+  return jnp.where(jnp.any(jnp.isnan(z), axis=-1, keepdims=True), jnp.nan, placed)
+
+
 def distorted_from_samples(z, g):
   """``sum_i (g(i/N) - g((i-1)/N)) z_(i)`` over sorted samples: [..., N] -> [...].
 

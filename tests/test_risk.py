@@ -267,3 +267,21 @@ def test_risk_range_parses_scores_each_row_at_its_level_and_refuses_bad_ranges()
                        ("cvar:0.1-0.5", "a range is written")):
     with pytest.raises(ValueError, match=message):
       risk.parse(bad)
+
+
+def test_sort_samples_places_each_sample_at_its_rank_as_a_sort_does():
+  # z = [3, 1, 2, 1]: ranks (ties by position) 3, 0, 2, 1, so the sorted order is [1, 1, 2, 3]; with output weights
+  # w = [1, 10, 100, 1000] the gradient of sum(w * sorted) reaches each sample with its rank's weight:
+  # z_0 = 3 (rank 3) -> 1000, z_1 = 1 (rank 0) -> 1, z_2 = 2 (rank 2) -> 100, z_3 = 1 (rank 1) -> 10.
+  z = jnp.array([3.0, 1.0, 2.0, 1.0])
+  np.testing.assert_array_equal(risk.measures.sort_samples(z), [1.0, 1.0, 2.0, 3.0])
+  w = jnp.array([1.0, 10.0, 100.0, 1000.0])
+  np.testing.assert_array_equal(jax.grad(lambda z: jnp.sum(w * risk.measures.sort_samples(z)))(z),
+                                [1000.0, 1.0, 100.0, 10.0])
+  # Bit for bit the values of jnp.sort, ties included (values rounded to a coarse grid), batched, under jit.
+  x = np.round(np.random.default_rng(0).normal(size=(2, 64, 51)) * 4.0) / 4.0
+  np.testing.assert_array_equal(jax.jit(risk.measures.sort_samples)(x), np.sort(x, axis=-1))
+  y = np.random.default_rng(1).normal(size=(3, 200)).astype(np.float32)   # beyond the counting limit: a real sort
+  np.testing.assert_array_equal(risk.measures.sort_samples(y), np.sort(y, axis=-1))
+  assert np.isnan(risk.measures.sort_samples(jnp.array([[1.0, jnp.nan, 0.0], [1.0, 2.0, 0.0]]))[0]).all()
+  np.testing.assert_array_equal(risk.measures.sort_samples(jnp.array([[1.0, 2.0, 0.0]])), [[0.0, 1.0, 2.0]])

@@ -80,7 +80,7 @@ def clipped_target_samples(z_t, num_critics: int):
   samples: the quantile function of the pessimistic generator at every level). K = 1 returns z_t unchanged."""
   if num_critics == 1:
     return z_t
-  return jnp.min(jnp.sort(split_generators(z_t, num_critics), axis=-1), axis=0)
+  return jnp.min(measures.sort_samples(split_generators(z_t, num_critics)), axis=0)
 
 
 class SDPGLosses(NamedTuple):
