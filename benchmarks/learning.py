@@ -49,6 +49,8 @@ flags.DEFINE_string("reference", os.path.join(os.path.dirname(ROOT), "shared", "
                                               "dmc_proprio-d4pg.json.gz"), "Published D4PG scores (JSON, gzip).")
 flags.DEFINE_bool("archive", True, "Also read the runs archived in <out_dir>/runs (raw copies of earlier sessions' "
                   "runs, committed) where the sweeps lack them.")
+flags.DEFINE_bool("include_unfinished", False, "Also show runs still training (no eval_report.json, last evaluation "
+                  "before their num_steps); by default they are left out and listed in meta.json.")
 flags.DEFINE_list("budgets", ["100000", "250000", "500000"], "Frame budgets of the table.")
 flags.DEFINE_list("extra_sweeps", [], "More sweeps as label:folder (or folder): their agents appear as "
                   "<label>_<agent>, e.g. paper:runs/learning_paper, or the peer's runs/peer.")
@@ -66,10 +68,24 @@ def parse_sweeps(main_dir: str, extra: list[str]) -> list[tuple[str, str]]:
   return out
 
 
-def read_runs(sweep_dir: str, label: str = "") -> list[dict]:
+def unfinished(run_dir: str, last_step: int) -> bool:
+  """Whether a run is still training: no final report yet and its last evaluation before its config's ``num_steps``
+  (a folder without that field, such as an archived copy rebuilt from an eval.csv, counts as finished)."""
+  if os.path.exists(os.path.join(run_dir, "eval_report.json")):
+    return False
+  try:
+    with open(os.path.join(run_dir, "config.json")) as f:
+      num_steps = json.load(f).get("experiment", {}).get("num_steps")
+  except (OSError, ValueError):
+    return False
+  return num_steps is not None and last_step < int(num_steps)
+
+
+def read_runs(sweep_dir: str, label: str = "", skipped: list | None = None) -> list[dict]:
   """Every evaluation point of every run folder under ``sweep_dir``, as rows sorted by task, agent, risk, seed, step.
 
-  Steps are frames. With a ``label``, each agent is named ``<label>_<agent>``; ``run_dir`` is the run's folder."""
+  Steps are frames. With a ``label``, each agent is named ``<label>_<agent>``; ``run_dir`` is the run's folder. Runs
+  still training (:func:`unfinished`) are left out unless ``skipped`` is None; their folders are appended to it."""
   rows = []
   for task in sorted(os.listdir(sweep_dir)):
     task_dir = os.path.join(sweep_dir, task)
@@ -82,11 +98,15 @@ def read_runs(sweep_dir: str, label: str = "") -> list[dict]:
         continue
       agent = f"{label}_{match['agent']}" if label else match["agent"]
       with open(path, newline="") as f:
-        for r in csv.DictReader(f):
-          rows.append({"task": task, "agent": agent, "risk": match["risk"], "seed": int(match["seed"]),
-                       "env_steps": int(r["env_steps"]), "learner_steps": int(r["learner_steps"]),
-                       "return_mean": float(r["return_mean"]), "return_std": float(r["return_std"]),
-                       "return_cvar_0.1": float(r["return_cvar_0.1"]), "run_dir": os.path.join(task_dir, run)})
+        points = list(csv.DictReader(f))
+      if skipped is not None and points and unfinished(os.path.join(task_dir, run), int(points[-1]["env_steps"])):
+        skipped.append(os.path.join(task_dir, run))
+        continue
+      for r in points:
+        rows.append({"task": task, "agent": agent, "risk": match["risk"], "seed": int(match["seed"]),
+                     "env_steps": int(r["env_steps"]), "learner_steps": int(r["learner_steps"]),
+                     "return_mean": float(r["return_mean"]), "return_std": float(r["return_std"]),
+                     "return_cvar_0.1": float(r["return_cvar_0.1"]), "run_dir": os.path.join(task_dir, run)})
   rows.sort(key=lambda r: (r["task"], r["agent"], r["risk"], r["seed"], r["env_steps"]))
   return rows
 
@@ -262,7 +282,8 @@ def main(argv):
   for _, folder in sweeps[1:]:
     if not os.path.isdir(folder):
       raise app.UsageError(f"--extra_sweeps: {folder} is not a folder")
-  rows = [r for label, folder in sweeps for r in read_runs(folder, label)]
+  skipped = None if FLAGS.include_unfinished else []
+  rows = [r for label, folder in sweeps for r in read_runs(folder, label, skipped)]
   archive = os.path.join(FLAGS.out_dir, "runs")
   if FLAGS.archive and os.path.isdir(archive):
     # Runs kept from earlier sessions (their raw copies, written below): the live sweeps' own runs win.
@@ -301,7 +322,8 @@ def main(argv):
   meta = {"command": command, "date": time.strftime("%Y-%m-%d"),
           "machine": f"{platform.machine()}, {os.cpu_count()} CPUs", "python": platform.python_version(),
           "jax": jax.__version__, "reference": os.path.basename(FLAGS.reference),
-          "runs": len({(r["task"], r["agent"], r["risk"], r["seed"]) for r in rows}), "loop_timing": timing}
+          "runs": len({(r["task"], r["agent"], r["risk"], r["seed"]) for r in rows}),
+          "unfinished_left_out": sorted(skipped or []), "loop_timing": timing}
   sweep.atomic_write(os.path.join(FLAGS.out_dir, "meta.json"), json.dumps(meta, indent=2) + "\n")
   print(markdown(table))
 

@@ -110,6 +110,25 @@ def test_cli_writes_every_result(sweep, tmp_path):
     assert "| walker_walk | 30k | - | - | - | - | 300.0 ± 0.0 (1) |" in f.read()  # nobody reached 30k
 
 
+def test_runs_still_training_are_left_out_and_named(sweep):
+  learning = load_module()
+  sweep_dir = sweep[0]
+  # d4pg seed 1 asks for 100k frames and has evaluated up to 10k: still training. Seed 2 stopped at 10k as well
+  # but has its final report (a finished run with a shorter budget than its config's): it counts.
+  for seed in (1, 2):
+    write_run(sweep_dir, "walker_walk", f"d4pg_neutral_seed{seed}", [5.0, 15.0])
+    with open(os.path.join(sweep_dir, "walker_walk", f"d4pg_neutral_seed{seed}", "config.json"), "w") as f:
+      json.dump({"experiment": {"task": "walker_walk", "num_steps": 100_000}}, f)
+  with open(os.path.join(sweep_dir, "walker_walk", "d4pg_neutral_seed2", "eval_report.json"), "w") as f:
+    json.dump({}, f)
+  skipped = []
+  rows = learning.read_runs(sweep_dir, skipped=skipped)
+  assert skipped == [os.path.join(sweep_dir, "walker_walk", "d4pg_neutral_seed1")]
+  assert {(r["agent"], r["seed"]) for r in rows} == {("sdpg", 0), ("sdpg", 1), ("d4pg", 0), ("d4pg", 2)}
+  # the fixture's runs have no num_steps in their config (archived copies): finished
+  assert len(learning.read_runs(sweep_dir)) == len(rows) + 2   # without a skip list every run is read
+
+
 def test_cli_rejects_a_missing_sweep(tmp_path):
   result = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks", "learning.py"),
                            f"--sweep_dir={tmp_path / 'nothing'}"], capture_output=True, text=True, cwd=ROOT)
