@@ -42,7 +42,9 @@ def _assert_trees_close(a, b):
     np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=2e-5, atol=1e-6)
 
 
-@pytest.mark.parametrize("agent", ["sdpg", "d4pg", "sdpg_smoothed", "sdpg_twin", "sdpg_delayed", "d4pg_delayed"])
+# Plain one-generator SDPG runs with -m slow (its path is in sdpg_smoothed and sdpg_delayed; the CI budget: 42 s).
+@pytest.mark.parametrize("agent", [pytest.param("sdpg", marks=pytest.mark.slow), "d4pg", "sdpg_smoothed", "sdpg_twin",
+                                   "sdpg_delayed", "d4pg_delayed"])
 def test_fused_updates_equal_single_steps(agent):
   single, fused = _learner(agent), _learner(agent, updates_per_call=3)
   singles = [single.step() for _ in range(3)]

@@ -157,8 +157,11 @@ def _experiment(workdir, num_steps, agent="sdpg", task="cartpole_balance", risk_
   return Experiment(config, agents.make_builder(agent, agent_config), str(workdir), progress=False)
 
 
+# The CI suite keeps one case per agent (SDPG on a risky task with modifiers, D4PG conditioned on a range); the two
+# plain cartpole cases run with -m slow (the CI budget: about 30 s each).
 @pytest.mark.parametrize("agent, task, risk_spec", [
-    ("sdpg", "cartpole_balance", "cvar0.5"), ("d4pg", "cartpole_balance", "cvar0.5"),
+    pytest.param("sdpg", "cartpole_balance", "cvar0.5", marks=pytest.mark.slow),
+    pytest.param("d4pg", "cartpole_balance", "cvar0.5", marks=pytest.mark.slow),
     ("sdpg", "point_mass_risky+push:rate=5+action_noise", "cvar0.5"),
     ("d4pg", "cartpole_balance", "cvar:0.05..1")])
 def test_stopped_and_resumed_run_equals_uninterrupted_run(agent, task, risk_spec, tmp_path):
