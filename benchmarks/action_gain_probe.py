@@ -18,6 +18,9 @@ import sys
 from absl import app, flags
 import numpy as np
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import fixed_level_run  # noqa: E402
+
 FLAGS = flags.FLAGS
 flags.DEFINE_string("workdir", None, "A run folder of launch/run.py at a fixed risk level (its latest checkpoint).")
 flags.DEFINE_list("gains", ["0.5", "1", "1.5", "2", "3"], "Pre-tanh gains c > 0.")
@@ -36,26 +39,20 @@ def with_gain(action, gain):
 def main(argv):
   del argv
   import jax
-  import risk
   from agents import runs
-  from sdpg_control import envs, specs
+  from sdpg_control import envs
   from sdpg_control.experiments import sweep
 
   try:
     gains = [float(g) for g in FLAGS.gains]
     if not all(g > 0 for g in gains):
       raise ValueError(f"--gains must be > 0, got {FLAGS.gains}")
-    saved, agent_config, builder = runs.read(FLAGS.workdir or "")
-    measure = risk.parse(saved["risk"])
-    if isinstance(measure, risk.RiskRange):
-      raise ValueError(f"{FLAGS.workdir!r} is a conditioned run ({saved['risk']!r}); pass a fixed-level run")
-    task = saved["experiment"]["task"]
-    env = envs.make_environment(task, FLAGS.seed)
-    spec = specs.make_environment_spec(env)
-    learner, checkpoint = runs.restore(FLAGS.workdir, builder, spec, measure)
+    opened = fixed_level_run.open_fixed_level_run(FLAGS.workdir, FLAGS.seed)
   except (ValueError, runs.RunFolderError, envs.UnknownTaskError) as e:
     print(f"error: {e}", file=sys.stderr)
     sys.exit(2)
+  saved, task, spec, builder, learner, checkpoint = (opened.saved, opened.task, opened.spec, opened.builder,
+                                                     opened.learner, opened.checkpoint)
   repeat = saved["experiment"]["action_repeat"]
   policy = jax.jit(builder.make_policy(spec, evaluation=True))
   params, critic_params = learner.get_variables(["policy", "critic"])

@@ -21,6 +21,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import actor_noise_stats  # noqa: E402
+import fixed_level_run  # noqa: E402
 
 FLAGS = flags.FLAGS
 flags.DEFINE_string("workdir", None, "An SDPG run folder of launch/run.py at a fixed risk level (its latest checkpoint).")
@@ -37,10 +38,9 @@ def main(argv):
   del argv
   import jax
   import jax.numpy as jnp
-  import risk
   from agents import runs
   from agents.sdpg.networks import sample_noise
-  from sdpg_control import conditioning, envs, specs
+  from sdpg_control import conditioning, envs
   from sdpg_control.experiments import sweep
 
   try:
@@ -48,19 +48,13 @@ def main(argv):
     if not counts or min(counts) < 1 or FLAGS.reference_samples < 1 or FLAGS.draws < 2:
       raise ValueError(f"--samples and --reference_samples must be >= 1 and --draws >= 2, got {FLAGS.samples}, "
                        f"{FLAGS.reference_samples}, {FLAGS.draws}")
-    saved, agent_config, builder = runs.read(FLAGS.workdir or "")
-    if saved["agent"] != "sdpg":
-      raise ValueError(f"{FLAGS.workdir!r} is a {saved['agent']} run; only SDPG's sample critic has sampling noise")
-    measure = risk.parse(saved["risk"])
-    if isinstance(measure, risk.RiskRange):
-      raise ValueError(f"{FLAGS.workdir!r} is a conditioned run ({saved['risk']!r}); pass a fixed-level run")
-    task = saved["experiment"]["task"]
-    env = envs.make_environment(task, FLAGS.seed)
-    spec = specs.make_environment_spec(env)
-    learner, checkpoint = runs.restore(FLAGS.workdir, builder, spec, measure)
+    opened = fixed_level_run.open_fixed_level_run(FLAGS.workdir, FLAGS.seed)
+    if opened.saved["agent"] != "sdpg":
+      raise ValueError(f"{FLAGS.workdir!r} is a {opened.saved['agent']} run; only SDPG's sample critic has sampling noise")
   except (ValueError, runs.RunFolderError, envs.UnknownTaskError) as e:
     print(f"error: {e}", file=sys.stderr)
     sys.exit(2)
+  saved, agent_config, builder, measure, task, env, spec, learner, checkpoint = opened
   repeat = saved["experiment"]["action_repeat"]
   networks = builder.networks(spec)
   policy = jax.jit(builder.make_policy(spec, evaluation=True))
