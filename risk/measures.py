@@ -39,8 +39,8 @@ def sort_samples(z):
   """``jnp.sort(z, axis=-1)`` without XLA's comparator sort up to ``RANK_BY_COUNTING_MAX`` samples: [..., N] -> [..., N].
 
   Each sample is written to its rank (:func:`sample_ranks`, a permutation: ties broken by position), so every output
-  is one of the inputs, unchanged, and the gradient of an output flows to the sample that holds that rank. Counting
-  and one scatter take about a quarter of the sort's time on XLA CPU at N = 51. A row with a NaN comes back all NaN
+  is one of the inputs, unchanged, and the gradient of an output flows to the sample that holds that rank (SDPG's
+  twin target: its update 0.94x the time with the sort, README's performance section). A row with a NaN comes back all NaN
   (its comparisons are false, so its ranks are no permutation).
   """
   n = z.shape[-1]
