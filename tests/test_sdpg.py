@@ -241,6 +241,24 @@ def test_clipped_target_samples_by_hand():
   np.testing.assert_array_equal(losses.split_generators(z_t, 2), [[[3.0, 1.0, 2.0]], [[0.0, 5.0, 4.0]]])
 
 
+def test_truncated_mixture_target_by_hand():
+  # TQC's truncation, K = 2 generators of n = 3, d = 1: the pooled (3, 1, 2, 0, 5, 4) sorted is (0, 1, 2, 3, 4, 5);
+  # the K d = 2 largest (4, 5) dropped leaves K (n - d) = 4 samples (0, 1, 2, 3).
+  z_t = jnp.array([[3.0, 1.0, 2.0, 0.0, 5.0, 4.0]])
+  np.testing.assert_allclose(losses.clipped_target_samples(z_t, 2, drop=1), [[0.0, 1.0, 2.0, 3.0]])
+  # One generator, d = 1: its largest sample dropped, (1, 2, 3, 0, 5, 4) as n = 6 -> (0, 1, 2, 3, 4).
+  np.testing.assert_allclose(losses.clipped_target_samples(z_t, 1, drop=1), [[0.0, 1.0, 2.0, 3.0, 4.0]])
+  # The critic loss takes the K (n - d) target samples: a tiny twin update with d = 2 of n = 7 runs and is finite.
+  spec = agent_testing.fake_spec()
+  config = SDPGConfig(**{**TINY.__dict__, "num_critics": 2, "target_drop": 2})
+  learner = SDPGBuilder(config).make_learner(spec, risk.parse("neutral"), 0,
+                                             agent_testing.batch_sampler(spec, config.batch_size))
+  metrics = learner.step()
+  assert np.isfinite(float(metrics["critic_loss"])), metrics
+  with pytest.raises(ValueError, match="num_samples > target_drop"):
+    SDPGConfig(**{**TINY.__dict__, "target_drop": TINY.num_samples})
+
+
 def test_twin_generators_are_two_independent_critics_trained_on_the_clipped_target():
   spec = agent_testing.fake_spec()
   twin = SDPGConfig(**{**TINY.__dict__, "num_critics": 2})

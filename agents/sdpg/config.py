@@ -3,7 +3,8 @@ import dataclasses
 from typing import ClassVar, Optional
 
 from sdpg_control.networks import NETWORK_KINDS
-from sdpg_control.validation import REPLAY_RELATIONS, Choice, Float, Int, Optional as Maybe, Sizes, Validated, setting
+from sdpg_control.validation import (REPLAY_RELATIONS, Choice, Float, Int, Optional as Maybe, Relation, Sizes,
+                                     Validated, setting)
 
 NOISE_LAYERS = (1, 2)
 ACTION_LAYERS = (1, 2)
@@ -36,6 +37,11 @@ class SDPGConfig(Validated):
   the Bellman samples of the elementwise minimum of the two target generators' sorted samples (TD3's and SAC's
   pessimistic target, quantile by quantile), and the actor and evaluation use the pooled 2n samples (their mixture).
   It doubles the critic's cost."""
+  target_drop: int = setting(0, Int(low=0, high=10_000))
+  """d, TQC's truncation (Kuznetsov et al. 2020) instead of the minimum: the K generators' n target samples each are
+  pooled, and the K d largest of the K n are dropped; every generator regresses on the K (n - d) left. 0: the
+  clipped minimum above (K = 2) or all n samples (K = 1). TQC drops 2 of 25 atoms per critic (8%); 4 of 51 is the
+  same share."""
   noise_mode: str = setting("concat", Choice(NOISE_MODES))
   """"add": its own linear map added to the layer's pre-activation, each map initialised with its own fan-in
   (authors' code); "concat": the same function class, initialised as one linear map of the concatenated inputs (so
@@ -81,7 +87,9 @@ class SDPGConfig(Validated):
   min_replay_size: int = setting(1000, Int(low=1))
   """Transitions stored before learning starts (ours, as Acme's D4PG)."""
 
-  RELATIONS: ClassVar[tuple] = REPLAY_RELATIONS
+  RELATIONS: ClassVar[tuple] = REPLAY_RELATIONS + (
+      Relation(("target_drop", "num_samples"), lambda c: c.target_drop < c.num_samples,
+               "num_samples > target_drop (each generator keeps at least one target sample)"),)
 
 
 PRESETS = {

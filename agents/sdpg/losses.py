@@ -74,10 +74,16 @@ def split_generators(z, num_critics: int):
   return jnp.moveaxis(z.reshape(z.shape[:-1] + (num_critics, -1)), -2, 0)
 
 
-def clipped_target_samples(z_t, num_critics: int):
-  """Clipped double Q for sample critics: z_t [B, K n] (K generators side by side) -> [B, n], the elementwise
-  minimum over the generators of their sorted samples (for each rank i, the smallest of the K i-th smallest
-  samples: the quantile function of the pessimistic generator at every level). K = 1 returns z_t unchanged."""
+def clipped_target_samples(z_t, num_critics: int, drop: int = 0):
+  """The target samples of K generators, z_t [B, K n] (side by side).
+
+  ``drop = 0``: clipped double Q for sample critics, [B, n], the elementwise minimum over the generators of their
+  sorted samples (for each rank i, the smallest of the K i-th smallest samples: the quantile function of the
+  pessimistic generator at every level); K = 1 returns z_t unchanged. ``drop = d > 0``: TQC's truncated mixture,
+  [B, K (n - d)], the K n samples pooled and sorted, the K d largest dropped."""
+  if drop > 0:
+    n = z_t.shape[-1] // num_critics
+    return measures.sort_samples(z_t)[..., :num_critics * (n - drop)]
   if num_critics == 1:
     return z_t
   return jnp.min(measures.sort_samples(split_generators(z_t, num_critics)), axis=0)
@@ -107,7 +113,7 @@ def make_losses(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMe
     if eps_t is not None:
       a_t = smoothed_target_action(a_t, eps_t, config.target_policy_noise, config.target_noise_clip)
     z_t = networks.critic_apply(target_critic_params, batch.next_observation, a_t, q_t)  # [B, K n]
-    z_t = clipped_target_samples(z_t, config.num_critics)                                   # [B, n]
+    z_t = clipped_target_samples(z_t, config.num_critics, config.target_drop)  # [B, n] or [B, K (n - d)]
     target = jax.lax.stop_gradient(batch.reward[:, None] + batch.discount[:, None] * z_t)  # Bellman samples
     z_tm1 = networks.critic_apply(critic_params, batch.observation, batch.action, q_tm1)  # [B, K n]
     if config.num_critics == 1:
