@@ -3,8 +3,7 @@
 #   bash benchmarks/learning_queue.sh AGENT SEED TASK [TASK...]
 # Each run: the recipe (--preset=control), 100k frames, 10 evaluation episodes every 10k frames, a checkpoint every
 # 10k, into runs/learning/TASK/AGENT_neutral_seedSEED (the folder benchmarks/learning.py reads; LEARNING_RUNS to
-# move it). A run whose
-# eval_report.json exists is finished and skipped, so the queue is safe to restart after the session ends. Start one
+# move it). A finished run is skipped and a stopped one resumed, so the queue is safe to restart. Start one
 # queue per core, in the background: nohup bash benchmarks/learning_queue.sh d4pg 1 cartpole_swingup > q.log 2>&1 &
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -13,26 +12,29 @@ if [ "$#" -lt 3 ]; then
   exit 2
 fi
 agent="$1" seed="$2"
-runs="${LEARNING_RUNS:-runs/learning}"
+runs="${LEARNING_RUNS:-runs/learning}" num_steps=100000
 shift 2
 export XLA_FLAGS="--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
 export MUJOCO_GL=disable JAX_PLATFORMS=cpu
 for task in "$@"; do
   workdir="${runs}/${task}/${agent}_neutral_seed${seed}"
-  if [ -f "${workdir}/eval_report.json" ]; then
+  # The sweep's own rules (sdpg_control.experiments.sweep): finished, resumable from a checkpoint, or new (a folder
+  # stopped before its first checkpoint is removed, as the sweep does, so launch/run.py can start over in it).
+  state="$(.venv/bin/python -c 'import sys; from sdpg_control.experiments import sweep
+w, n = sys.argv[1], int(sys.argv[2]); state = sweep.workdir_state(w, n)
+if state == "new": sweep.discard_unresumable(w)
+print(state)' "${workdir}" "${num_steps}")"
+  if [ "${state}" = finished ]; then
     echo "skip ${workdir}: finished"
     continue
   fi
   resume=()
-  if [ -n "$(ls -A "${workdir}/checkpoints" 2>/dev/null)" ]; then
+  if [ "${state}" = interrupted ]; then
     resume=(--resume)
-  elif [ -e "${workdir}" ]; then
-    # Stopped before its first checkpoint: nothing to resume, start again (the old folder moves to runs/learning.stopped/).
-    mkdir -p "${runs}.stopped" && mv "${workdir}" "${runs}.stopped/${task}_${agent}_seed${seed}_$(date -u +%Y%m%dT%H%M%S)"
   fi
   echo "$(date -u +%FT%TZ) start ${workdir} ${resume[*]}"
   .venv/bin/python launch/run.py --task="${task}" --agent="${agent}" --risk=neutral --seed="${seed}" \
-    --preset=control --num_steps=100000 --eval_every=10000 --eval_episodes=10 --checkpoint_every=10000 \
+    --preset=control --num_steps="${num_steps}" --eval_every=10000 --eval_episodes=10 --checkpoint_every=10000 \
     --workdir="${workdir}" "${resume[@]}"
   echo "$(date -u +%FT%TZ) done ${workdir}"
 done

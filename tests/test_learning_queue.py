@@ -20,7 +20,7 @@ def test_finished_runs_are_skipped_without_training(tmp_path):
   for task in ("cartpole_swingup", "reacher_easy"):
     run = tmp_path / task / "d4pg_neutral_seed3"
     run.mkdir(parents=True)
-    (run / "eval_report.json").write_text("{}")
+    (run / "eval_report.json").write_text('{"env_steps": 100000}')  # the final report of 100k frames
   result = queue("d4pg", "3", "cartpole_swingup", "reacher_easy", env={"LEARNING_RUNS": str(tmp_path)})
   assert result.returncode == 0, result.stderr
   assert result.stdout.count("skip ") == 2 and "start" not in result.stdout

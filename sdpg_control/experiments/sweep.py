@@ -81,11 +81,16 @@ def discard_unresumable(workdir: str) -> bool:
   return False
 
 
-def trial_state(trial: Trial) -> str:
-  """"finished", "interrupted" (has checkpoints, not finished) or "new"."""
-  if finished_steps(trial.workdir) >= trial.experiment.num_steps:
+def workdir_state(workdir: str, num_steps: int) -> str:
+  """"finished" (its report reached ``num_steps``), "interrupted" (has checkpoints, not finished) or "new"."""
+  if finished_steps(workdir) >= num_steps:
     return "finished"
-  return "interrupted" if has_checkpoint(trial.workdir) else "new"
+  return "interrupted" if has_checkpoint(workdir) else "new"
+
+
+def trial_state(trial: Trial) -> str:
+  """:func:`workdir_state` of the trial's run folder at its ``num_steps``."""
+  return workdir_state(trial.workdir, trial.experiment.num_steps)
 
 
 def run_trial(trial: Trial) -> dict:
