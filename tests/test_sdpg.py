@@ -246,7 +246,7 @@ def test_truncated_mixture_target_by_hand():
   # the K d = 2 largest (4, 5) dropped leaves K (n - d) = 4 samples (0, 1, 2, 3).
   z_t = jnp.array([[3.0, 1.0, 2.0, 0.0, 5.0, 4.0]])
   np.testing.assert_allclose(losses.clipped_target_samples(z_t, 2, drop=1), [[0.0, 1.0, 2.0, 3.0]])
-  # One generator, d = 1: its largest sample dropped, (1, 2, 3, 0, 5, 4) as n = 6 -> (0, 1, 2, 3, 4).
+  # One generator, d = 1: the same six read as one generator's n = 6, sorted (0, 1, 2, 3, 4, 5), its largest dropped.
   np.testing.assert_allclose(losses.clipped_target_samples(z_t, 1, drop=1), [[0.0, 1.0, 2.0, 3.0, 4.0]])
   # The critic loss takes the K (n - d) target samples: a tiny twin update with d = 2 of n = 7 runs and is finite.
   spec = agent_testing.fake_spec()
