@@ -103,3 +103,15 @@ def test_a_run_that_died_before_its_first_checkpoint_is_discarded_and_one_with_a
   assert sweeps.discard_unresumable(str(died)) and not died.exists()
   assert not sweeps.discard_unresumable(str(kept)) and (kept / "config.json").exists()
   assert not sweeps.discard_unresumable(str(tmp_path / "never_started"))
+
+
+def test_a_finished_run_without_checkpoints_is_never_discarded(tmp_path):
+  # A run archived without its checkpoints, then asked for more frames (100k -> 250k): "new" to the sweep, but its
+  # results must survive.
+  from sdpg_control.experiments import sweep as sweeps
+  done = tmp_path / "done"
+  done.mkdir()
+  (done / "config.json").write_text("{}")
+  (done / "eval_report.json").write_text('{"env_steps": 100000}')
+  assert sweeps.workdir_state(str(done), 250000) == "new"
+  assert not sweeps.discard_unresumable(str(done)) and (done / "eval_report.json").exists()

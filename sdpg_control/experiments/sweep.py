@@ -73,9 +73,11 @@ def has_checkpoint(workdir: str) -> bool:
 def discard_unresumable(workdir: str) -> bool:
   """Removes a run folder that died before its first checkpoint (nothing in it can be resumed); True if removed.
 
-  Such a folder still holds ``config.json``, so ``launch/run.py`` would refuse to start over in it.
+  Such a folder still holds ``config.json``, so ``launch/run.py`` would refuse to start over in it. A folder with a
+  final report is never removed, checkpoint or not: it holds a finished run's results (asked for more frames than
+  it has and without a checkpoint to extend from, it stays, and ``launch/run.py`` refuses to start over in it).
   """
-  if os.path.exists(workdir) and not has_checkpoint(workdir):
+  if os.path.exists(workdir) and not has_checkpoint(workdir) and finished_steps(workdir) < 0:
     shutil.rmtree(workdir)
     return True
   return False
