@@ -24,19 +24,18 @@ export XLA_FLAGS="--xla_cpu_multi_thread_eigen=false intra_op_parallelism_thread
 export MUJOCO_GL=disable JAX_PLATFORMS=cpu
 for task in "$@"; do
   workdir="${runs}/${task}/${agent}_neutral_seed${seed}"
-  # The sweep's own rules (sdpg_control.experiments.sweep): finished, resumable from a checkpoint, or new (a folder
-  # stopped before its first checkpoint is removed, as the sweep does, so launch/run.py can start over in it; a
-  # finished one never is).
+  # The sweep's own rules (sdpg_control.experiments.sweep.workdir_state): finished, resumable from a checkpoint,
+  # short (finished with fewer frames, nothing to extend from) or new (a folder stopped before its first checkpoint
+  # is removed, as the sweep does, so launch/run.py can start over in it).
   state="$(.venv/bin/python -c 'import sys; from sdpg_control.experiments import sweep
 w, n = sys.argv[1], int(sys.argv[2]); state = sweep.workdir_state(w, n)
-if state == "new" and sweep.finished_steps(w) >= 0: state = "stuck"
-elif state == "new": sweep.discard_unresumable(w)
+if state == "new": sweep.discard_unresumable(w)
 print(state)' "${workdir}" "${num_steps}")"
   if [ "${state}" = finished ]; then
     echo "skip ${workdir}: finished"
     continue
   fi
-  if [ "${state}" = stuck ]; then
+  if [ "${state}" = short ]; then
     echo "skip ${workdir}: it finished with fewer than ${num_steps} frames and has no checkpoint to extend from" >&2
     continue
   fi

@@ -113,5 +113,20 @@ def test_a_finished_run_without_checkpoints_is_never_discarded(tmp_path):
   done.mkdir()
   (done / "config.json").write_text("{}")
   (done / "eval_report.json").write_text('{"env_steps": 100000}')
-  assert sweeps.workdir_state(str(done), 250000) == "new"
+  assert sweeps.workdir_state(str(done), 250000) == "short"
   assert not sweeps.discard_unresumable(str(done)) and (done / "eval_report.json").exists()
+
+
+def test_a_trial_on_a_short_finished_run_is_refused_not_trained_over(tmp_path):
+  # A sweep asked for more frames than an archived run (no checkpoint) has: training there would mix two runs' CSVs.
+  import pytest
+  from sdpg_control.experiments import ExperimentConfig
+  from sdpg_control.experiments import sweep as sweeps
+  done = tmp_path / "done"
+  done.mkdir()
+  (done / "eval_report.json").write_text('{"env_steps": 100000}')
+  config = ExperimentConfig(task="cartpole_balance", agent="sdpg", seed=0, num_steps=250000)
+  trial = sweeps.Trial(config, lambda: pytest.fail("no builder may be made for a refused trial"), str(done))
+  with pytest.raises(ValueError, match="finished at 100000 frames and has no checkpoint to extend to 250000"):
+    sweeps.run_trial(trial)
+  assert sorted(os.listdir(done)) == ["eval_report.json"]

@@ -84,10 +84,14 @@ def discard_unresumable(workdir: str) -> bool:
 
 
 def workdir_state(workdir: str, num_steps: int) -> str:
-  """"finished" (its report reached ``num_steps``), "interrupted" (has checkpoints, not finished) or "new"."""
-  if finished_steps(workdir) >= num_steps:
+  """"finished" (its report reached ``num_steps``), "interrupted" (has checkpoints, not finished), "short" (finished
+  with fewer frames and no checkpoint to extend from: it can be neither resumed nor started over) or "new"."""
+  done = finished_steps(workdir)
+  if done >= num_steps:
     return "finished"
-  return "interrupted" if has_checkpoint(workdir) else "new"
+  if has_checkpoint(workdir):
+    return "interrupted"
+  return "short" if done >= 0 else "new"
 
 
 def trial_state(trial: Trial) -> str:
@@ -103,6 +107,9 @@ def run_trial(trial: Trial) -> dict:
   state = trial_state(trial)
   if state == "finished":
     return {"status": "skipped", "env_steps": finished_steps(trial.workdir)}
+  if state == "short":
+    raise ValueError(f"{trial.workdir!r} finished at {finished_steps(trial.workdir)} frames and has no checkpoint to "
+                     f"extend to {trial.experiment.num_steps}; move it away to train the trial again")
   if state == "new":
     discard_unresumable(trial.workdir)
   experiment = Experiment(trial.experiment, trial.builder_factory(), trial.workdir, progress=False)
