@@ -39,18 +39,35 @@ flags.DEFINE_list("agents", ["sbx_td3", "sbx_ddpg", "sdpg", "d4pg", "sdpg_p2", "
 # 2 at the recipe, 1 at the paper preset). "_k1": one call per update (before fused updates). "_p2": the due updates
 # every 2 agent steps, 2 per call (SB3's train_freq=2, gradient_steps=2; a schedule change, same replay ratio).
 # "_d2": TD3's policy delay 2 (the actor and the targets at every second update; an algorithm option).
+# Any agent, ours or the peer's, + "_t1": the same process with XLA on one thread (sweep.SINGLE_THREAD_ENV, how the
+# learning sweeps run each trial) instead of XLA's default pool over every core.
 OURS = {"sdpg": [], "d4pg": [], "sdpg_k1": ["--updates_per_call=1"], "d4pg_k1": ["--updates_per_call=1"],
         "sdpg_p2": ["--update_period=2"], "d4pg_p2": ["--update_period=2"],
         "sdpg_d2": ["--config=policy_delay=2"], "d4pg_d2": ["--config=policy_delay=2"]}
 
 
+def known(agent: str) -> bool:
+  base = agent.removesuffix("_t1")
+  return base in OURS or base in ("sbx_td3", "sbx_ddpg")
+
+
+def environment(agent: str) -> dict:
+  """The process environment of one measurement: ours and the peer's alike, one XLA thread for a "_t1" agent."""
+  from sdpg_control.experiments import sweep
+  env = dict(os.environ)
+  if agent.endswith("_t1"):
+    env["XLA_FLAGS"] = " ".join(filter(None, [env.get("XLA_FLAGS", ""), sweep.SINGLE_THREAD_ENV["XLA_FLAGS"]]))
+  return env
+
+
 def measure(agent: str) -> tuple[float, dict]:
   """Env steps/s of one fresh run of ``agent``, and for ours loop_speed's split of the time."""
+  env, agent = environment(agent), agent.removesuffix("_t1")
   if agent.startswith("sbx_"):
     command = [FLAGS.peer_python, os.path.join(ROOT, "benchmarks", "peer_speed_sbx.py"), f"--algo={agent[4:]}",
                f"--task={FLAGS.task}", f"--warmup={FLAGS.warmup}", f"--steps={FLAGS.steps}",
                f"--setting={FLAGS.setting}"]
-    result = subprocess.run(command, capture_output=True, text=True, check=True)
+    result = subprocess.run(command, capture_output=True, text=True, check=True, env=env)
     return float(json.loads(result.stdout.strip().splitlines()[-1])["env_steps_per_second"]), {}
   with tempfile.TemporaryDirectory() as tmp:
     out = os.path.join(tmp, "loop.json")
@@ -58,7 +75,7 @@ def measure(agent: str) -> tuple[float, dict]:
     command = [sys.executable, os.path.join(ROOT, "benchmarks", "loop_speed.py"), f"--agents={agent.split('_')[0]}",
                "--updates_per_frame=1.0", f"--warmup={FLAGS.warmup}", f"--steps={FLAGS.steps}", f"--task={FLAGS.task}",
                f"--preset={preset}", f"--out={out}"] + OURS[agent]
-    subprocess.run(command, capture_output=True, text=True, check=True)
+    subprocess.run(command, capture_output=True, text=True, check=True, env=env)
     with open(out) as f:
       loop = json.load(f)["results"][0]
     split = {key: loop[key] for key in ("env_seconds", "acting_seconds", "update_seconds", "other_seconds",
@@ -76,7 +93,7 @@ def summary(measurements: list[dict]) -> dict:
     values = [r[agent] for r in by_round.values() if agent in r]
     if values:
       out[agent] = {"median": float(np.median(values)), "min": float(min(values)), "max": float(max(values))}
-  for ours in [a for a in FLAGS.agents if a in OURS]:
+  for ours in [a for a in FLAGS.agents if not a.startswith("sbx_")]:
     for peer in [a for a in FLAGS.agents if a.startswith("sbx_")]:
       ratios = [r[ours] / r[peer] for r in by_round.values() if ours in r and peer in r]
       if ratios:
@@ -95,6 +112,10 @@ def markdown(table: dict) -> str:
 
 def main(argv):
   del argv
+  unknown = [a for a in FLAGS.agents if not known(a)]
+  if unknown:
+    raise app.UsageError(f"--agents: unknown {unknown}; allowed: sbx_td3, sbx_ddpg, {', '.join(OURS)}, each "
+                         "optionally with _t1 (one XLA thread)")
   from sdpg_control.experiments import sweep
   if not os.path.exists(FLAGS.peer_python):
     raise app.UsageError(f"no peer at {FLAGS.peer_python}: run bash benchmarks/peer_setup.sh first")

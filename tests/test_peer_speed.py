@@ -1,0 +1,33 @@
+"""benchmarks/peer_speed.py: its agent names and the one-thread variant's environment (in subprocesses: the script's
+absl flags would collide with other benchmark scripts' in this process)."""
+import os
+import subprocess
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SCRIPT = os.path.join(ROOT, "benchmarks", "peer_speed.py")
+
+
+def test_an_unknown_agent_is_refused_by_name():
+  result = subprocess.run([sys.executable, SCRIPT, "--agents=sbx_td3,d4pg_t2"], capture_output=True, text=True,
+                          cwd=ROOT)
+  assert result.returncode != 0
+  assert "d4pg_t2" in result.stderr and "_t1" in result.stderr
+
+
+def test_t1_runs_the_same_agent_on_one_xla_thread():
+  code = f"""
+import importlib.util, json, os
+os.environ["XLA_FLAGS"] = "--xla_dump_to=/nowhere"
+spec = importlib.util.spec_from_file_location("peer_speed", {SCRIPT!r})
+m = importlib.util.module_from_spec(spec); spec.loader.exec_module(m)
+print(json.dumps([m.known("d4pg_d2_t1"), m.known("sbx_td3_t1"), m.known("d4pg_t2"),
+                  m.environment("sbx_td3_t1")["XLA_FLAGS"], m.environment("d4pg")["XLA_FLAGS"]]))
+"""
+  result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
+  import json
+  known_d2, known_sbx, known_bad, flags_t1, flags_default = json.loads(result.stdout.strip().splitlines()[-1])
+  assert (known_d2, known_sbx, known_bad) == (True, True, False)
+  # the caller's own flags kept, the single-thread ones appended; untouched without _t1
+  assert flags_t1 == ("--xla_dump_to=/nowhere --xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1")
+  assert flags_default == "--xla_dump_to=/nowhere"
