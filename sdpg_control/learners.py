@@ -3,6 +3,7 @@ from typing import Any, Callable, Mapping, NamedTuple, Optional, Sequence
 
 import jax
 import numpy as np
+import optax
 
 from sdpg_control import core, types
 
@@ -21,6 +22,21 @@ def every(period: int, count, step: Callable, skip: Callable, *args):
   _, metric_shapes = jax.eval_shape(step, *args)
   zeros = jax.tree_util.tree_map(lambda s: jax.numpy.zeros(s.shape, s.dtype), metric_shapes)
   return jax.lax.cond(count % period == 0, step, lambda *a: (skip(*a), zeros), *args)
+
+
+def hold_actor(state, critic_params):
+  """The ``skip`` of a delayed actor step (:func:`every`): the actor, its optimiser and the targets as they were.
+  ``state`` has ``policy_params``, ``policy_opt_state``, ``target_policy_params``, ``target_critic_params``."""
+  del critic_params
+  return state.policy_params, state.policy_opt_state, state.target_policy_params, state.target_critic_params
+
+
+def update_metrics(critic_loss, critic_aux, critic_grads, actor_metrics) -> dict:
+  """One update's metrics: the critic's loss, auxiliaries and gradient norm, and the actor step's metrics
+  (``actor_loss``, ``policy_grad_norm`` and its auxiliaries; zeros on a held step)."""
+  actor_aux = {k: v for k, v in actor_metrics.items() if k not in ("actor_loss", "policy_grad_norm")}
+  return {"critic_loss": critic_loss, "actor_loss": actor_metrics["actor_loss"], **critic_aux, **actor_aux,
+          "critic_grad_norm": optax.tree.norm(critic_grads), "policy_grad_norm": actor_metrics["policy_grad_norm"]}
 
 
 class JaxLearner(core.Learner):

@@ -62,20 +62,14 @@ def make_update(networks: D4PGNetworks, config: D4PGConfig, risk_measure: RiskMe
       return ((policy_params, policy_opt_state, *targets),
               {"actor_loss": actor_loss, **actor_aux, "policy_grad_norm": optax.tree.norm(policy_grads)})
 
-    def hold(state, critic_params):
-      return state.policy_params, state.policy_opt_state, state.target_policy_params, state.target_critic_params
-
     (policy_params, policy_opt_state, target_policy, target_critic), actor_metrics = learners.every(
-        config.policy_delay, steps, actor_step, hold, state, critic_params)
+        config.policy_delay, steps, actor_step, learners.hold_actor, state, critic_params)
     if config.target_update_tau is None:   # a copy every target_update_period updates, whatever the delay
       target_policy, target_critic = optax.periodic_update(
           (policy_params, critic_params), (target_policy, target_critic), steps, config.target_update_period)
     new_state = TrainingState(policy_params, critic_params, target_policy, target_critic, policy_opt_state,
                               critic_opt_state, steps)
-    actor_aux = {k: v for k, v in actor_metrics.items() if k not in ("actor_loss", "policy_grad_norm")}
-    metrics = {"critic_loss": critic_loss, "actor_loss": actor_metrics["actor_loss"], **critic_aux, **actor_aux,
-               "critic_grad_norm": optax.tree.norm(critic_grads), "policy_grad_norm": actor_metrics["policy_grad_norm"]}
-    return new_state, metrics
+    return new_state, learners.update_metrics(critic_loss, critic_aux, critic_grads, actor_metrics)
 
   return update
 
