@@ -45,8 +45,19 @@ def penalised_returns(speed: np.ndarray, reward: np.ndarray, rule: Rule, discoun
   speed, reward = np.asarray(speed, float), np.asarray(reward, float)
   if speed.shape != reward.shape or speed.ndim != 2:
     raise ValueError(f"speed {speed.shape} and reward {reward.shape} must both be [episodes, steps]")
-  fast = np.repeat(speed > rule.v_max, draws, axis=0)                 # [E * draws, T]
+  return masked_penalised_returns(speed > rule.v_max, reward, rule.p, rule.c, discount, rng, draws)
+
+
+def masked_penalised_returns(risky: np.ndarray, reward: np.ndarray, p: float, c: float, discount: float,
+                             rng: np.random.Generator, draws: int = 1):
+  """Returns of recorded episodes when each step with ``risky`` [E, T] true has its reward [E, T] replaced by ``c``
+  with probability ``p`` (any penalty rule of ``sdpg_control.envs.risky``: a speed above a limit, the point mass's
+  band). The same outputs as :func:`penalised_returns`."""
+  risky, reward = np.asarray(risky, bool), np.asarray(reward, float)
+  if risky.shape != reward.shape or risky.ndim != 2:
+    raise ValueError(f"risky {risky.shape} and reward {reward.shape} must both be [episodes, steps]")
+  risky = np.repeat(risky, draws, axis=0)                             # [E * draws, T]
   r = np.repeat(reward, draws, axis=0)
-  hits = fast & (rng.random(fast.shape) < rule.p)
-  r = np.where(hits, rule.c, r)
+  hits = risky & (rng.random(risky.shape) < p)
+  r = np.where(hits, c, r)
   return r.sum(1), r @ (discount ** np.arange(r.shape[1])), hits.sum(1)

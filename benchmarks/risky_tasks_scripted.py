@@ -9,6 +9,13 @@ band (y > 0.245), then right. Printed: mean and CVaR-0.1 of the undiscounted and
 step) return from the start state, and risky events per episode. The trade-off the task must offer: the fastest
 policy has the higher mean (episode and discounted, so a neutral agent prefers it), the way around the higher
 CVaR-0.1.
+
+  python benchmarks/risky_tasks_scripted.py --rules=0.03:-20,0.01:-100 --out=benchmarks/results/point_mass_rules.json
+
+``--rules`` (``p:c`` items) measures candidate penalty rules instead of the task's own: each policy's trajectories are
+recorded once on the task with its penalty off (the draw never moves the mass and is not observed), and every rule
+draws its penalties on the recorded band steps, ``--draws`` times per episode (``penalty_rules``); the task's own
+rule, 0.03:-20, reproduces the first table within the draws' noise.
 """
 import json
 import os
@@ -17,13 +24,20 @@ from absl import app, flags
 import numpy as np
 
 import risk
+from dm_control.rl import control
+from dm_control.suite import point_mass
+
+import penalty_rules  # noqa: E402  (the benchmarks folder is on sys.path when run as a script)
 from sdpg_control import envs
+from sdpg_control.envs import risky
 
 FLAGS = flags.FLAGS
 flags.DEFINE_integer("episodes", 200, "Episodes per policy.")
 flags.DEFINE_float("discount", 0.995, "Discount per control step of the discounted return (0.995: the recipe's 0.99 "
                    "per agent step at action repeat 2).")
 flags.DEFINE_string("out", "", "Write the table as JSON here.")
+flags.DEFINE_list("rules", [], "Candidate point_mass_risky rules p:c (e.g. 0.01:-100); empty: the task's own, live.")
+flags.DEFINE_integer("draws", 20, "Penalty draws per recorded episode under --rules.")
 
 POLICIES = {
     "straight": lambda o: np.array([1.0, 0.0]),
@@ -54,8 +68,81 @@ def run_policy(policy, episodes, discount, seed=0):
           "risk_events_per_episode": float(np.mean(risk_events)), "episodes": episodes}
 
 
+def record_policy(policy, episodes, seed=0):
+  """Plain rewards and band indicators [episodes, T] of ``policy`` on point_mass_risky with its penalty off."""
+  physics = point_mass.Physics.from_xml_string(*point_mass.get_model_and_assets())
+  task = risky.RiskyPointMass(prob=0.0, random=seed)
+  env = control.Environment(physics, task, time_limit=10.0)
+  rewards, band = [], []
+  for _ in range(episodes):
+    timestep, r, b = env.reset(), [], []
+    while not timestep.last():
+      o = timestep.observation["position"]
+      timestep = env.step(policy(o))
+      r.append(float(timestep.reward))
+      b.append(task.in_band(physics))
+    rewards.append(r)
+    band.append(b)
+  return np.array(rewards), np.array(band)
+
+
+def parse_rules(texts):
+  """``["0.01:-100", ...]`` -> [(p, c), ...]; ValueError names a malformed item."""
+  rules = []
+  for text in texts:
+    try:
+      p, c = (float(x) for x in text.split(":"))
+    except ValueError:
+      raise ValueError(f"--rules: {text!r} is not p:c (two numbers, e.g. 0.01:-100)") from None
+    if not 0.0 <= p <= 1.0:
+      raise ValueError(f"--rules: {text!r}: p = {p:g} is not a probability in [0, 1]")
+    rules.append((p, c))
+  return rules
+
+
+def rules_table(rules, episodes, discount, draws, seed=0):
+  """{rule: {policy: row}} with the same columns as the live table, from one recording per policy."""
+  recorded = {name: record_policy(policy, episodes, seed) for name, policy in POLICIES.items()}
+  cvar, rng, table = risk.RiskMeasure("cvar", 0.1), np.random.default_rng(seed), {}
+  for p, c in rules:
+    rows = {}
+    for name, (rewards, band) in recorded.items():
+      returns, discounted, hits = penalty_rules.masked_penalised_returns(band, rewards, p, c, discount, rng, draws)
+      rows[name] = {"return_mean": float(returns.mean()), "return_cvar_0.1": float(cvar.from_samples(returns)),
+                    "discounted_mean": float(discounted.mean()),
+                    "discounted_cvar_0.1": float(cvar.from_samples(discounted)),
+                    "risk_events_per_episode": float(hits.mean()), "band_steps_per_episode": float(band.sum(1).mean()),
+                    "episodes": episodes, "draws": draws}
+    table[f"{p:g}:{c:g}"] = rows
+  return table
+
+
+def main_rules():
+  try:
+    rules = parse_rules(FLAGS.rules)
+  except ValueError as e:
+    raise app.UsageError(str(e))
+  table = rules_table(rules, FLAGS.episodes, FLAGS.discount, FLAGS.draws)
+  print("| rule p:c | policy | band steps / ep | mean return | CVaR-0.1 | discounted mean | discounted CVaR-0.1 | "
+        "risky events / episode |")
+  print("|---|---|---|---|---|---|---|---|")
+  for rule, rows in table.items():
+    for name, row in rows.items():
+      print(f"| {rule} | {name} | {row['band_steps_per_episode']:.1f} | {row['return_mean']:.1f} | "
+            f"{row['return_cvar_0.1']:.1f} | {row['discounted_mean']:.2f} | {row['discounted_cvar_0.1']:.2f} | "
+            f"{row['risk_events_per_episode']:.2f} |")
+  if FLAGS.out:
+    os.makedirs(os.path.dirname(FLAGS.out) or ".", exist_ok=True)
+    with open(FLAGS.out, "w") as f:
+      json.dump({"command": f"python benchmarks/risky_tasks_scripted.py --rules={','.join(FLAGS.rules)} "
+                 f"--episodes={FLAGS.episodes} --draws={FLAGS.draws}", "episodes": FLAGS.episodes,
+                 "draws": FLAGS.draws, "discount": FLAGS.discount, "rules": table}, f, indent=2)
+
+
 def main(argv):
   del argv
+  if FLAGS.rules:
+    return main_rules()
   table = {name: run_policy(policy, FLAGS.episodes, FLAGS.discount) for name, policy in POLICIES.items()}
   print("| policy | mean return | CVaR-0.1 | discounted mean | discounted CVaR-0.1 | risky events / episode |")
   print("|---|---|---|---|---|---|")

@@ -71,3 +71,39 @@ def test_cheetah_rule_is_the_one_the_committed_traces_support():
   full = rows.pop(1.0)
   assert any(row["return_mean"] < full["return_mean"] and row["return_cvar_0.1"] > full["return_cvar_0.1"]
              for row in rows.values())
+
+
+def test_masked_penalised_returns_by_hand():
+  # One episode of 4 steps, risky at steps 1 and 3 (the point mass in its band), every draw a hit (p > 0):
+  # rewards (.5, .6, .7, .8) -> (.5, -100, .7, -100): sum -198.8; discounted at .5: .5 - 50 + .175 - 12.5 = -61.825
+  episode, discounted, hits = penalty_rules.masked_penalised_returns(
+      np.array([[False, True, False, True]]), np.array([[0.5, 0.6, 0.7, 0.8]]), 0.01, -100.0, 0.5, _AllHit())
+  np.testing.assert_allclose(episode, [-198.8])
+  np.testing.assert_allclose(discounted, [-61.825])
+  np.testing.assert_array_equal(hits, [2])
+  with pytest.raises(ValueError, match="risky"):
+    penalty_rules.masked_penalised_returns(np.zeros((2, 3), bool), np.zeros((2, 4)), 0.1, -1.0, 1.0, _AllHit())
+
+
+def test_scripted_point_mass_rules(tmp_path):
+  """risky_tasks_scripted.py --rules: with p = 1 every band step is a penalty, so the events per episode equal the
+  band steps; the way around never enters the band; a malformed rule exits with its text named."""
+  import json
+  import subprocess
+  import sys
+  root = os.path.join(os.path.dirname(__file__), "..")
+  script = os.path.join(root, "benchmarks", "risky_tasks_scripted.py")
+  out = tmp_path / "rules.json"
+  env = {**os.environ, "MUJOCO_GL": "disable", "JAX_PLATFORMS": "cpu"}
+  subprocess.run([sys.executable, script, "--rules=1:-5,0:-5", "--episodes=2", "--draws=2", f"--out={out}"],
+                 check=True, capture_output=True, cwd=root, env=env)
+  table = json.load(open(out))["rules"]
+  for policy in ("straight", "diagonal"):
+    row = table["1:-5"][policy]
+    assert row["band_steps_per_episode"] > 10
+    assert row["risk_events_per_episode"] == row["band_steps_per_episode"]
+    assert table["0:-5"][policy]["risk_events_per_episode"] == 0.0
+    assert table["0:-5"][policy]["return_mean"] > row["return_mean"]
+  assert table["1:-5"]["around"]["band_steps_per_episode"] == 0.0
+  bad = subprocess.run([sys.executable, script, "--rules=0.01"], capture_output=True, text=True, cwd=root, env=env)
+  assert bad.returncode != 0 and "'0.01' is not p:c" in bad.stderr
