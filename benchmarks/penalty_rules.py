@@ -26,9 +26,23 @@ def parse_rule(text: str) -> Rule:
     v_max, p, c = (float(x) for x in parts)
   except ValueError:
     raise ValueError(f"penalty rule {text!r} is not v_max:p:c (three numbers, e.g. 2:0.05:-5)") from None
+  _check_probability(text, p)
+  return Rule(v_max, p, c)
+
+
+def parse_band_rule(text: str) -> tuple[float, float]:
+  """``"p:c"`` (e.g. ``0.01:-50``, a rule of ``point_mass_risky``'s band) as (p, c); ValueError naming the text."""
+  try:
+    p, c = (float(x) for x in text.split(":"))
+  except ValueError:
+    raise ValueError(f"penalty rule {text!r} is not p:c (two numbers, e.g. 0.01:-100)") from None
+  _check_probability(text, p)
+  return p, c
+
+
+def _check_probability(text: str, p: float):
   if not 0.0 <= p <= 1.0:
     raise ValueError(f"penalty rule {text!r}: p = {p:g} is not a probability in [0, 1]")
-  return Rule(v_max, p, c)
 
 
 def penalised_returns(speed: np.ndarray, reward: np.ndarray, rule: Rule, discount: float,

@@ -24,9 +24,6 @@ from absl import app, flags
 import numpy as np
 
 import risk
-from dm_control.rl import control
-from dm_control.suite import point_mass
-
 import penalty_rules  # noqa: E402  (the benchmarks folder is on sys.path when run as a script)
 from sdpg_control import envs
 from sdpg_control.envs import risky
@@ -70,34 +67,17 @@ def run_policy(policy, episodes, discount, seed=0):
 
 def record_policy(policy, episodes, seed=0):
   """Plain rewards and band indicators [episodes, T] of ``policy`` on point_mass_risky with its penalty off."""
-  physics = point_mass.Physics.from_xml_string(*point_mass.get_model_and_assets())
-  task = risky.RiskyPointMass(prob=0.0, random=seed)
-  env = control.Environment(physics, task, time_limit=10.0)
+  env = risky.point_mass_risky_environment(seed, prob=0.0)
   rewards, band = [], []
   for _ in range(episodes):
     timestep, r, b = env.reset(), [], []
     while not timestep.last():
-      o = timestep.observation["position"]
-      timestep = env.step(policy(o))
+      timestep = env.step(policy(timestep.observation["position"]))
       r.append(float(timestep.reward))
-      b.append(task.in_band(physics))
+      b.append(env.task.in_band(env.physics))
     rewards.append(r)
     band.append(b)
   return np.array(rewards), np.array(band)
-
-
-def parse_rules(texts):
-  """``["0.01:-100", ...]`` -> [(p, c), ...]; ValueError names a malformed item."""
-  rules = []
-  for text in texts:
-    try:
-      p, c = (float(x) for x in text.split(":"))
-    except ValueError:
-      raise ValueError(f"--rules: {text!r} is not p:c (two numbers, e.g. 0.01:-100)") from None
-    if not 0.0 <= p <= 1.0:
-      raise ValueError(f"--rules: {text!r}: p = {p:g} is not a probability in [0, 1]")
-    rules.append((p, c))
-  return rules
 
 
 def rules_table(rules, episodes, discount, draws, seed=0):
@@ -117,26 +97,33 @@ def rules_table(rules, episodes, discount, draws, seed=0):
   return table
 
 
-def main_rules():
-  try:
-    rules = parse_rules(FLAGS.rules)
-  except ValueError as e:
-    raise app.UsageError(str(e))
-  table = rules_table(rules, FLAGS.episodes, FLAGS.discount, FLAGS.draws)
-  print("| rule p:c | policy | band steps / ep | mean return | CVaR-0.1 | discounted mean | discounted CVaR-0.1 | "
-        "risky events / episode |")
-  print("|---|---|---|---|---|---|---|---|")
+def rules_markdown(table) -> str:
+  lines = ["| rule p:c | policy | band steps / ep | mean return | CVaR-0.1 | discounted mean | discounted CVaR-0.1 | "
+           "risky events / episode |", "|---|---|---|---|---|---|---|---|"]
   for rule, rows in table.items():
     for name, row in rows.items():
-      print(f"| {rule} | {name} | {row['band_steps_per_episode']:.1f} | {row['return_mean']:.1f} | "
-            f"{row['return_cvar_0.1']:.1f} | {row['discounted_mean']:.2f} | {row['discounted_cvar_0.1']:.2f} | "
-            f"{row['risk_events_per_episode']:.2f} |")
+      lines.append(f"| {rule} | {name} | {row['band_steps_per_episode']:.1f} | {row['return_mean']:.1f} | "
+                   f"{row['return_cvar_0.1']:.1f} | {row['discounted_mean']:.2f} | {row['discounted_cvar_0.1']:.2f} | "
+                   f"{row['risk_events_per_episode']:.2f} |")
+  return "\n".join(lines) + "\n"
+
+
+def main_rules():
+  try:
+    rules = [penalty_rules.parse_band_rule(text) for text in FLAGS.rules]
+  except ValueError as e:
+    raise app.UsageError(f"--rules: {e}")
+  table = rules_table(rules, FLAGS.episodes, FLAGS.discount, FLAGS.draws)
+  command = (f"python benchmarks/risky_tasks_scripted.py --rules={','.join(FLAGS.rules)} --episodes={FLAGS.episodes} "
+             f"--draws={FLAGS.draws}")
+  print(rules_markdown(table))
   if FLAGS.out:
     os.makedirs(os.path.dirname(FLAGS.out) or ".", exist_ok=True)
     with open(FLAGS.out, "w") as f:
-      json.dump({"command": f"python benchmarks/risky_tasks_scripted.py --rules={','.join(FLAGS.rules)} "
-                 f"--episodes={FLAGS.episodes} --draws={FLAGS.draws}", "episodes": FLAGS.episodes,
-                 "draws": FLAGS.draws, "discount": FLAGS.discount, "rules": table}, f, indent=2)
+      json.dump({"command": command, "episodes": FLAGS.episodes, "draws": FLAGS.draws, "discount": FLAGS.discount,
+                 "rules": table}, f, indent=2)
+    with open(os.path.splitext(FLAGS.out)[0] + ".md", "w") as f:
+      f.write(f"Command: `{command}` (discounted at {FLAGS.discount} per control step)\n\n" + rules_markdown(table))
 
 
 def main(argv):

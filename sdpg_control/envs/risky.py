@@ -111,9 +111,15 @@ class RiskyWalker(_Penalty, walker.PlanarWalker):
     return self._penalised(super().get_reward(physics), physics.horizontal_velocity() > self.v_max)
 
 
-def _point_mass_risky(seed, task_kwargs):
+def point_mass_risky_environment(seed, time_limit: float = 10.0, **rule) -> control.Environment:
+  """The raw dm_control environment of ``point_mass_risky``; ``rule``: ``prob`` / ``penalty`` other than the task's
+  (a benchmark of candidate rules). Its task is ``env.task``."""
   physics = point_mass.Physics.from_xml_string(*point_mass.get_model_and_assets())
-  return control.Environment(physics, RiskyPointMass(random=seed), time_limit=task_kwargs.get("time_limit", 10.0))
+  return control.Environment(physics, RiskyPointMass(random=seed, **rule), time_limit=time_limit)
+
+
+def _point_mass_risky(seed, task_kwargs):
+  return point_mass_risky_environment(seed, task_kwargs.get("time_limit", 10.0))
 
 
 def _cheetah_run_risky(seed, task_kwargs):
