@@ -131,17 +131,22 @@ def main(argv):
   if FLAGS.rules:
     return main_rules()
   table = {name: run_policy(policy, FLAGS.episodes, FLAGS.discount) for name, policy in POLICIES.items()}
-  print("| policy | mean return | CVaR-0.1 | discounted mean | discounted CVaR-0.1 | risky events / episode |")
-  print("|---|---|---|---|---|---|")
+  task = envs.make_environment("point_mass_risky", seed=0).task
+  lines = ["| policy | mean return | CVaR-0.1 | discounted mean | discounted CVaR-0.1 | risky events / episode |",
+           "|---|---|---|---|---|---|"]
   for name, row in table.items():
-    print(f"| {name} | {row['return_mean']:.1f} | {row['return_cvar_0.1']:.1f} | {row['discounted_mean']:.2f} | "
-          f"{row['discounted_cvar_0.1']:.2f} | {row['risk_events_per_episode']:.2f} |")
+    lines.append(f"| {name} | {row['return_mean']:.1f} | {row['return_cvar_0.1']:.1f} | {row['discounted_mean']:.2f} | "
+                 f"{row['discounted_cvar_0.1']:.2f} | {row['risk_events_per_episode']:.2f} |")
+  print("\n".join(lines))
   if FLAGS.out:
+    command = f"python benchmarks/risky_tasks_scripted.py --episodes={FLAGS.episodes}"
     os.makedirs(os.path.dirname(FLAGS.out) or ".", exist_ok=True)
     with open(FLAGS.out, "w") as f:
-      json.dump({"command": "python benchmarks/risky_tasks_scripted.py", "episodes": FLAGS.episodes,
-                 "discount": FLAGS.discount, "policies": table}, f, indent=2)
-
+      json.dump({"command": command, "episodes": FLAGS.episodes, "discount": FLAGS.discount,
+                 "rule": {"prob": task.prob, "penalty": task.penalty}, "policies": table}, f, indent=2)
+    with open(os.path.splitext(FLAGS.out)[0] + ".md", "w") as f:
+      f.write(f"Command: `{command}` (point_mass_risky: in the band the reward is replaced by {task.penalty:g} with "
+              f"p = {task.prob:g}; discounted at {FLAGS.discount} per control step)\n\n" + "\n".join(lines) + "\n")
 
 if __name__ == "__main__":
   app.run(main)

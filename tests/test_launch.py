@@ -227,6 +227,21 @@ def test_incompatible_checkpoint(tmp_path):
     other.restore()
 
 
+def test_checkpoint_of_another_penalty_rule_is_refused(tmp_path):
+  """A risky task's rule is recorded with the run; a checkpoint made under another rule (the task was retuned) is
+  refused, naming both rules, rather than resumed under today's."""
+  from sdpg_control.envs import events, risky
+  first = _experiment(tmp_path / "run", 100, task="point_mass_risky")
+  first.run()
+  assert first.describe()["task_rule"] == {"prob": 0.005, "penalty": -60.0}
+  other = _experiment(tmp_path / "run", 200, task="point_mass_risky")
+  [task] = [layer for layer in events._layers(other.env) if isinstance(layer, risky.RiskyPointMass)]
+  task.prob = 0.03
+  with pytest.raises(checkpointing.CheckpointError,
+                     match=r"penalty rule is \{'penalty': -60.0, 'prob': 0.005\}, this run has \{'penalty': -60.0, 'prob': 0.03\}"):
+    other.restore()
+
+
 def test_kill_dash_nine_then_resume(tmp_path):
   workdir = tmp_path / "run"
   args = ["--agent=d4pg", f"--config={TINY['d4pg']}", f"--workdir={workdir}", "--task=cartpole_balance",

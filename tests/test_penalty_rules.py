@@ -107,3 +107,24 @@ def test_scripted_point_mass_rules(tmp_path):
   assert table["1:-5"]["around"]["band_steps_per_episode"] == 0.0
   bad = subprocess.run([sys.executable, script, "--rules=0.01"], capture_output=True, text=True, cwd=root, env=env)
   assert bad.returncode != 0 and "'0.01' is not p:c" in bad.stderr
+
+
+def test_scripted_point_mass_live_table_names_the_task_rule(tmp_path):
+  """risky_tasks_scripted.py without --rules plays the task itself: its JSON and .md carry the task's own rule, and
+  the way around the band meets no penalty."""
+  import json
+  import subprocess
+  import sys
+  from sdpg_control import envs
+  root = os.path.join(os.path.dirname(__file__), "..")
+  out = tmp_path / "live.json"
+  env = {**os.environ, "MUJOCO_GL": "disable", "JAX_PLATFORMS": "cpu"}
+  subprocess.run([sys.executable, os.path.join(root, "benchmarks", "risky_tasks_scripted.py"), "--episodes=2",
+                  f"--out={out}"], check=True, capture_output=True, cwd=root, env=env)
+  task = envs.make_environment("point_mass_risky", seed=0).task
+  result = json.load(open(out))
+  assert result["rule"] == {"prob": task.prob, "penalty": task.penalty}
+  assert result["policies"]["around"]["risk_events_per_episode"] == 0.0
+  table = (tmp_path / "live.md").read_text()
+  assert f"replaced by {task.penalty:g} with p = {task.prob:g}" in table
+  assert all(f"| {name} |" in table for name in ("straight", "diagonal", "around"))

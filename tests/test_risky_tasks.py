@@ -32,9 +32,9 @@ def test_point_mass_penalty_fires_at_the_documented_rate_inside_the_band_only():
 
   rewards = _hold(env, inside, 4000)
   hits = int(np.sum(rewards == task.penalty))
-  # p = 0.03 over 4000 steps: 120 expected, sd sqrt(4000 * 0.03 * 0.97) = 10.8, so 120 +- 43.
-  assert task.prob == 0.03 and task.penalty == -20.0
-  assert abs(hits - 120) <= _binomial_tolerance(4000, 0.03)
+  # p = 0.005 over 4000 steps: 20 expected, sd sqrt(4000 * 0.005 * 0.995) = 4.46, so 20 +- 17.8 (0.03 would give 120).
+  assert task.prob == 0.005 and task.penalty == -60.0
+  assert abs(hits - 20) <= _binomial_tolerance(4000, 0.005)
   assert envs.episode_risk_events(env) == hits
   # Without a penalty, the reward at x = 0 is (0 + 0.25) / 0.5 = 0.5.
   np.testing.assert_allclose(rewards[rewards != task.penalty], 0.5, atol=1e-6)

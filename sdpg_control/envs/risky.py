@@ -8,9 +8,13 @@ Per-step rewards of the Control Suite lie in [0, 1]; the penalties below are siz
   the point mass of ``point_mass_easy`` starts at (-0.25, 0) (jitter U(-0.02, 0.02) on each axis, at rest) and is
   rewarded for reaching the right side of the arena: ``r = clip((x + 0.25) / 0.5, 0, 1)`` (1 from x = 0.25; the wall
   is at 0.29). The band |x| <= 0.05, |y| <= 0.24 lies across the way: at every control step with the mass inside it,
-  the reward is replaced, with probability p = 0.03, by the penalty -20 (p = 0.01 and -50 before: a critic saw a
-  handful of penalties in 20k frames; now the fastest scripted policy meets 0.7 per episode, and a neutral agent's
-  discounted objective still prefers it: ``benchmarks/results/risky_tasks_scripted.md``). The safe way goes
+  the reward is replaced, with probability p = 0.005, by the penalty -60. History: p = 0.01 and -50 first (a critic
+  saw a handful of penalties in 20k frames), then p = 0.03 and -20, under which a learned crosser, slower in the band
+  than the scripted diagonal (38-68 band steps against 21), was no better in mean than going around, so neutral and
+  risk-averse agents took the route their seed gave them. Under today's rule both scripted crossers (the straight line,
+  50 band steps; the diagonal, 21) lead going around in the discounted mean (+3.7 and +8.1 on 79.1) and trail it in the
+  discounted CVaR-0.1 (-26.7 and -18.5; under 0.03:-20: -3.9 and +4.8 in mean, -25.0 and -10.3 in the tail):
+  ``benchmarks/results/point_mass_rules.md``, ``benchmarks/results/risky_tasks_scripted.md``. The safe way goes
   through the gaps at 0.24 < |y| <= 0.29 along the walls, which costs time: each actuator moves the mass at most
   0.1 m/s, so the mass must hold back its x-motion until it has climbed 0.24 m. Episodes: 10 s (500 control steps of 0.02 s). Scripted
   policies (``benchmarks/risky_tasks_scripted.py``) show the trade-off: full speed diagonally (through the band's
@@ -29,6 +33,8 @@ Per-step rewards of the Control Suite lie in [0, 1]; the penalties below are siz
   (throttle 0.4: 89.2 / 87.1 against 148.6 / 71.0 at full throttle; 0.6 and 0.8 were lower on both). The walker
   keeps ``v_max`` = 2 m/s, p = 0.05, c = -5 (reward 1 needs 8 m/s); no learned walker runner has tested it.
 """
+from typing import Optional
+
 import numpy as np
 from dm_control.rl import control
 from dm_control.suite import cheetah, point_mass, walker
@@ -57,7 +63,7 @@ class RiskyPointMass(_Penalty, point_mass.PointMass):
   band_half_width = 0.05   # |x| <= 0.05
   band_half_height = 0.24  # |y| <= 0.24
 
-  def __init__(self, prob: float = 0.03, penalty: float = -20.0, random=None):
+  def __init__(self, prob: float = 0.005, penalty: float = -60.0, random=None):
     self.prob, self.penalty = float(prob), float(penalty)
     super().__init__(randomize_gains=False, random=random)
 
@@ -111,6 +117,17 @@ class RiskyWalker(_Penalty, walker.PlanarWalker):
     return self._penalised(super().get_reward(physics), physics.horizontal_velocity() > self.v_max)
 
 
+def penalty_rule(environment) -> Optional[dict]:
+  """The penalty rule of the risky task at the bottom of ``environment``'s stack (``prob``, ``penalty`` and the
+  cheetah's or walker's ``v_max``), or None for a task without one. Run folders record it, so a run made under
+  another rule (the rules were retuned) is not resumed under today's."""
+  for layer in events._layers(environment):
+    if isinstance(layer, _Penalty):
+      keys = ("prob", "penalty") + (("v_max",) if hasattr(layer, "v_max") else ())
+      return {key: float(getattr(layer, key)) for key in keys}
+  return None
+
+
 def point_mass_risky_environment(seed, time_limit: float = 10.0, **rule) -> control.Environment:
   """The raw dm_control environment of ``point_mass_risky``; ``rule``: ``prob`` / ``penalty`` other than the task's
   (a benchmark of candidate rules). Its task is ``env.task``."""
@@ -134,7 +151,7 @@ def _walker_run_risky(seed, task_kwargs):
 
 
 RISKY_TASKS = {
-    "point_mass_risky": (_point_mass_risky, "point mass crossing a penalty band (p=0.03, -20 per step) or going around it"),
+    "point_mass_risky": (_point_mass_risky, "point mass crossing a penalty band (p=0.005, -60 per step) or going around it"),
     "cheetah_run_risky": (_cheetah_run_risky, "cheetah_run; above 3 m/s the reward is -40 with p=0.004"),
     "walker_run_risky": (_walker_run_risky, "walker_run; above 2 m/s the reward is -5 with p=0.05"),
 }

@@ -13,7 +13,7 @@ import numpy as np
 import risk
 from sdpg_control import (actors, checkpointing, conditioning, core, counting, environment_loop, envs, evaluation,
                           loggers, specs)
-from sdpg_control.envs import state as env_state
+from sdpg_control.envs import risky, state as env_state
 from sdpg_control.experiments.builder import AgentBuilder
 from sdpg_control.experiments.config import (RUN_FORMAT, ExperimentConfig, RunFormatError, target_lag_frames,
                                              upgrade_run_description)
@@ -176,7 +176,7 @@ class Experiment:
     return {"format": RUN_FORMAT, "experiment": dataclasses.asdict(self.config), "agent": self.builder.name,
             "target_lag_frames": target_lag_frames(self.builder.config, self.config),
             "agent_config": dataclasses.asdict(self.builder.config), "risk": str(self.measure),
-            "jax": jax.__version__}
+            "task_rule": risky.penalty_rule(self.env), "jax": jax.__version__}
 
   def write_config(self) -> None:
     path = os.path.join(self.workdir, "config.json")
@@ -224,6 +224,13 @@ class Experiment:
         raise checkpointing.CheckpointError(
             f"{path}: checkpoint is incompatible with this run: {key} is {saved['experiment'][key]!r}, this run has "
             f"{mine['experiment'][key]!r}")
+    if saved.get("task_rule") != mine["task_rule"]:
+      rule = lambda r: r if r is None else dict(sorted(r.items()))  # noqa: E731
+      before = " (recorded by no run before 2026-12-18, when point_mass_risky's rule changed)" \
+          if "task_rule" not in saved else ""
+      raise checkpointing.CheckpointError(
+          f"{path}: checkpoint is incompatible with this run: the task's penalty rule is "
+          f"{rule(saved.get('task_rule'))!r}{before}, this run has {rule(mine['task_rule'])!r}; start a new run folder")
     restore_learner(self.learner, tree, path)
     self.replay.restore(tree["replay"])
     self.adder.restore(tree["adder"])
