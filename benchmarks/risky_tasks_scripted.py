@@ -10,12 +10,12 @@ step) return from the start state, and risky events per episode. The trade-off t
 policy has the higher mean (episode and discounted, so a neutral agent prefers it), the way around the higher
 CVaR-0.1.
 
-  python benchmarks/risky_tasks_scripted.py --rules=0.03:-20,0.01:-100 --out=benchmarks/results/point_mass_rules.json
+  python benchmarks/risky_tasks_scripted.py --rules=0.005:-60,0.03:-20 --out=benchmarks/results/point_mass_rules.json
 
 ``--rules`` (``p:c`` items) measures candidate penalty rules instead of the task's own: each policy's trajectories are
 recorded once on the task with its penalty off (the draw never moves the mass and is not observed), and every rule
 draws its penalties on the recorded band steps, ``--draws`` times per episode (``penalty_rules``); the task's own
-rule, 0.03:-20, reproduces the first table within the draws' noise.
+rule, 0.005:-60, reproduces the first table within the draws' noise.
 """
 import json
 import os
