@@ -1,3 +1,5 @@
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -44,10 +46,48 @@ def test_cross_entropy_value():
 
 
 def test_clipped_target_mass():
-  logits = jnp.log(jnp.array([.1, .2, .3, .2, .2]))
+  probs = jnp.array([.1, .2, .3, .2, .2])
   # r = 1.5, d = 1: shifted atoms -.5, .5, 1.5, 2.5, 3.5 -> the last two (.2 + .2) fall above vmax = 2
-  low, high = losses.clipped_target_mass(1.5, 1.0, logits, ATOMS)
+  low, high = losses.clipped_target_mass(1.5, 1.0, probs, ATOMS)
   assert float(low) == pytest.approx(0.0) and float(high) == pytest.approx(0.4)
+
+
+def test_pessimistic_probs_by_hand():
+  # CDFs of (.1, .2, .3, .2, .2) and (.3, .1, .1, .1, .4): (.1, .3, .6, .8, 1) and (.3, .4, .5, .6, 1); their pointwise
+  # maximum (.3, .4, .6, .8, 1) is the CDF of (.3, .1, .2, .2, .2). Its quantiles are the lower of the two at every
+  # level: the median (CDF first >= .5) is atom 0 under the first, -1 under the second, -1 here.
+  p = jnp.array([[.1, .2, .3, .2, .2], [.3, .1, .1, .1, .4]])
+  np.testing.assert_allclose(losses.pessimistic_probs(p), [.3, .1, .2, .2, .2], atol=1e-6)
+  np.testing.assert_allclose(losses.pessimistic_probs(p[:1]), p[0], atol=1e-6)  # one critic: itself
+
+
+def test_twin_critic_loss_by_hand():
+  # Target critics (0, 0, 1, 0, 0) and (0, .5, 0, .5, 0): CDFs (0, 0, 1, 1, 1) and (0, .5, .5, 1, 1), maximum
+  # (0, .5, 1, 1, 1): the pessimistic target is (0, .5, .5, 0, 0) (mass .5 at -1 and .5 at 0). With r = .5, d = 1 the
+  # atoms move to -.5 and .5, each halfway between two atoms: (0, .25, .5, .25, 0). Each online critic's loss is the
+  # cross-entropy against it; summed over the two.
+  target = np.array([0, .25, .5, .25, 0])
+  p1, p2 = jnp.array([.1, .2, .3, .2, .2]), jnp.array([.2, .2, .2, .2, .2])
+  logits_t = jnp.log(jnp.maximum(jnp.array([[0, 0, 1, 0, 0], [0, .5, 0, .5, 0]], jnp.float32), 1e-30))
+  loss = losses.categorical_twin_critic_loss(jnp.log(jnp.stack([p1, p2])), 0.5, 1.0, logits_t, ATOMS)
+  expected = -np.sum(target * np.log(p1)) - np.sum(target * np.log(p2))
+  np.testing.assert_allclose(loss, expected, rtol=1e-5)
+
+
+def test_twin_critic_networks_pool_their_mixture():
+  """Two critics: critic_heads gives both distributions, critic_apply the logits of their equal-weight mixture; one
+  critic keeps the parameter names of checkpoints from before the option."""
+  spec = agent_testing.fake_spec(obs_dim=3, act_dim=2)
+  nets = make_networks(spec, dataclasses.replace(TINY, num_critics=2))
+  params = nets.critic_init(jax.random.PRNGKey(0))
+  o, a = jnp.ones((4, 3)), jnp.zeros((4, 2))
+  heads = nets.critic_heads(params, o, a)
+  assert heads.shape == (4, 2, 11)
+  mixture = jnp.mean(jax.nn.softmax(heads), axis=-2)
+  np.testing.assert_allclose(jax.nn.softmax(nets.critic_apply(params, o, a)), mixture, atol=1e-6)
+  one = make_networks(spec, TINY).critic_init(jax.random.PRNGKey(0))
+  assert set(one) == {k for k in params if not k.startswith(("critic_torso_1", "critic_head_1"))}
+  assert set(params) - set(one)
 
 
 def test_suggest_support():
@@ -130,6 +170,16 @@ def test_layernorm_network_option():
   assert np.isfinite(float(learner.step()["critic_loss"]))
   with pytest.raises(ValueError, match="D4PGConfig.network = 'resnet' is not allowed"):
     _learner(D4PGConfig(**{**TINY.__dict__, "network": "resnet"}))
+
+
+def test_twin_critic_learner_trains_both_critics():
+  learner = _learner(dataclasses.replace(TINY, num_critics=2), "cvar0.25")
+  before = jax.tree_util.tree_map(np.array, learner.state.critic_params)
+  for _ in range(3):
+    metrics = learner.step()
+  assert all(np.isfinite(float(metrics[k])) for k in ("critic_loss", "actor_loss", "q_risk", "clipped_high"))
+  for name in ("critic_head", "critic_head_1"):
+    assert not np.allclose(before[name]["w"], learner.state.critic_params[name]["w"]), name
 
 
 def test_warns_when_the_target_keeps_falling_off_the_support(caplog):

@@ -17,6 +17,12 @@ class D4PGConfig(Validated):
   """Hidden layer sizes of the critic network on (o, a)."""
   network: str = setting("layernorm_mlp", Choice(NETWORK_KINDS))
   """Torso kind of both networks: "mlp" (ReLU, the paper) or "layernorm_mlp" (Acme's control-suite networks)."""
+  num_critics: int = setting(1, Choice((1, 2)))
+  """Categorical critics trained side by side. 2 is clipped double Q for a categorical critic: each learns toward the
+  target whose CDF is the pointwise maximum of the two target critics' CDFs (on a shared support, the distribution
+  whose quantile function is the pointwise minimum of theirs: TD3's pessimistic target quantile by quantile, as
+  SDPG's ``num_critics=2``), and the actor and evaluation use their equal-weight mixture. It doubles the critic's
+  cost. 1 (Acme's D4PG) by default until its effect on learning is measured."""
   num_atoms: int = setting(51, Int(low=2, high=10_001))
   """Atoms of the categorical return distribution (D4PG paper, Acme)."""
   vmin: float = setting(-150.0, Float())

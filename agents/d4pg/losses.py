@@ -20,11 +20,30 @@ def categorical_critic_loss(logits_tm1, r_t, d_t, logits_t, atoms):
   return rlax.categorical_td_learning(atoms, logits_tm1, r_t, d_t, atoms, logits_t)
 
 
-def clipped_target_mass(r_t, d_t, logits_t, atoms):
-  """Fraction of the target's probability mass that falls below / above the support before projection: ([], [])."""
+def pessimistic_probs(probs):
+  """probs[C, K] of C distributions on one ascending support -> probs[K] of the distribution whose CDF is their
+  pointwise maximum: its quantile function is the pointwise minimum of theirs (clipped double Q, per quantile)."""
+  cdf = jnp.max(jnp.cumsum(probs, axis=-1), axis=0)
+  return jnp.diff(cdf, prepend=0.0)
+
+
+def categorical_twin_critic_loss(logits_tm1, r_t, d_t, logits_t, atoms):
+  """The cross-entropy of each of C online critics against one target: ``r_t + d_t * z_t`` with ``z_t`` drawn from
+  ``pessimistic_probs`` of the C target critics, projected onto ``atoms`` (rlax's L2 projection), summed over critics.
+
+  logits_tm1, logits_t: [C, K]; r_t, d_t: []; atoms: [K]. The shift by ``r_t`` and scaling by ``d_t >= 0`` are
+  monotone, so the pessimistic distribution can be taken before them.
+  """
+  target = rlax.categorical_l2_project(r_t + d_t * atoms, pessimistic_probs(jax.nn.softmax(logits_t)), atoms)
+  return jnp.sum(jax.vmap(rlax.categorical_cross_entropy, in_axes=(None, 0))(jax.lax.stop_gradient(target),
+                                                                              logits_tm1))
+
+
+def clipped_target_mass(r_t, d_t, p_t, atoms):
+  """Fraction of the target's probability mass ``p_t`` [K] that falls below / above the support before projection:
+  ([], [])."""
   z = r_t + d_t * atoms
-  p = jax.nn.softmax(logits_t)
-  return jnp.sum(p * (z < atoms[0])), jnp.sum(p * (z > atoms[-1]))
+  return jnp.sum(p_t * (z < atoms[0])), jnp.sum(p_t * (z > atoms[-1]))
 
 
 def dpg_loss(a_t, dqda_t, dqda_clipping):
@@ -47,11 +66,17 @@ def make_losses(networks: D4PGNetworks, config: D4PGConfig, risk_measure: RiskMe
 
   def critic(critic_params, target_critic_params, target_policy_params, batch: types.Transition):
     a_t = networks.policy_apply(target_policy_params, batch.next_observation)
-    logits_t = networks.critic_apply(target_critic_params, batch.next_observation, a_t)
-    logits_tm1 = networks.critic_apply(critic_params, batch.observation, batch.action)
-    losses = jax.vmap(categorical_critic_loss, in_axes=(0, 0, 0, 0, None))(
-        logits_tm1, batch.reward, batch.discount, jax.lax.stop_gradient(logits_t), atoms)
-    low, high = jax.vmap(clipped_target_mass, in_axes=(0, 0, 0, None))(batch.reward, batch.discount, logits_t, atoms)
+    logits_t = jax.lax.stop_gradient(networks.critic_heads(target_critic_params, batch.next_observation, a_t))
+    logits_tm1 = networks.critic_heads(critic_params, batch.observation, batch.action)   # [B, C, K]
+    if config.num_critics == 1:
+      losses = jax.vmap(categorical_critic_loss, in_axes=(0, 0, 0, 0, None))(
+          logits_tm1[:, 0], batch.reward, batch.discount, logits_t[:, 0], atoms)
+      p_t = jax.nn.softmax(logits_t[:, 0])
+    else:
+      losses = jax.vmap(categorical_twin_critic_loss, in_axes=(0, 0, 0, 0, None))(
+          logits_tm1, batch.reward, batch.discount, logits_t, atoms)
+      p_t = jax.vmap(pessimistic_probs)(jax.nn.softmax(logits_t))
+    low, high = jax.vmap(clipped_target_mass, in_axes=(0, 0, 0, None))(batch.reward, batch.discount, p_t, atoms)
     return jnp.mean(losses), {"clipped_low": jnp.mean(low), "clipped_high": jnp.mean(high)}
 
   def q_risk(critic_params, o, a):
