@@ -148,5 +148,6 @@ def main(argv):
       f.write(f"Command: `{command}` (point_mass_risky: in the band the reward is replaced by {task.penalty:g} with "
               f"p = {task.prob:g}; discounted at {FLAGS.discount} per control step)\n\n" + "\n".join(lines) + "\n")
 
+
 if __name__ == "__main__":
   app.run(main)
