@@ -235,10 +235,10 @@ def test_checkpoint_of_another_penalty_rule_is_refused(tmp_path):
   first.run()
   assert first.describe()["task_rule"] == {"prob": 0.005, "penalty": -60.0}
   other = _experiment(tmp_path / "run", 200, task="point_mass_risky")
-  [task] = [layer for layer in events._layers(other.env) if isinstance(layer, risky.RiskyPointMass)]
+  [task] = [layer for layer in events.event_sources(other.env) if isinstance(layer, risky.RiskyPointMass)]
   task.prob = 0.03
-  with pytest.raises(checkpointing.CheckpointError,
-                     match=r"penalty rule is \{'penalty': -60.0, 'prob': 0.005\}, this run has \{'penalty': -60.0, 'prob': 0.03\}"):
+  with pytest.raises(checkpointing.CheckpointError, match=r"penalty rule is \{'penalty': -60.0, 'prob': 0.005\}, "
+                                                          r"this run has \{'penalty': -60.0, 'prob': 0.03\}"):
     other.restore()
 
 

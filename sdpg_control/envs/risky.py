@@ -121,7 +121,7 @@ def penalty_rule(environment) -> Optional[dict]:
   """The penalty rule of the risky task at the bottom of ``environment``'s stack (``prob``, ``penalty`` and the
   cheetah's or walker's ``v_max``), or None for a task without one. Run folders record it, so a run made under
   another rule (the rules were retuned) is not resumed under today's."""
-  for layer in events._layers(environment):
+  for layer in events.event_sources(environment):
     if isinstance(layer, _Penalty):
       keys = ("prob", "penalty") + (("v_max",) if hasattr(layer, "v_max") else ())
       return {key: float(getattr(layer, key)) for key in keys}
