@@ -85,7 +85,9 @@ def collect(task, agent, risk_spec, seed, workdir):
                    "return_min": nan, "risk_events_per_episode": float(r["risk_events_per_episode"]),
                    "episodes_with_risk_event": nan,
                    "critic_predicted_cvar_0.1": float(r["predicted_risk"]) if at_cvar_01 else nan,
-                   "monte_carlo_discounted_cvar_0.1": float(r["monte_carlo_risk"]) if at_cvar_01 else nan})
+                   "monte_carlo_discounted_cvar_0.1": float(r["monte_carlo_risk"]) if at_cvar_01 else nan,
+                   "monte_carlo_bootstrapped_cvar_0.1":
+                       float(r.get("monte_carlo_bootstrapped_risk") or nan) if at_cvar_01 else nan})
     return rows
   stats, events = report["stats"], report.get("risk_events", {})
   return [{"task": task, "agent": agent, "risk": risk_spec, "seed": int(seed),
@@ -94,9 +96,12 @@ def collect(task, agent, risk_spec, seed, workdir):
           "return_min": stats["min"]["value"],
           "risk_events_per_episode": events.get("per_episode_mean", float("nan")),
           "episodes_with_risk_event": events.get("episodes_with_any", float("nan")),
-          # The critic's view at the initial states, against the Monte-Carlo discounted returns from them.
+          # The critic's view at the initial states, against the Monte-Carlo discounted returns from them: summed up
+          # to the time limit, and with the critic's value of the rest added (nan in reports from before 2026-12-18).
           "critic_predicted_cvar_0.1": report["critic"]["predicted_cvar0.1"],
-          "monte_carlo_discounted_cvar_0.1": report["critic"]["monte_carlo_cvar0.1"]}]
+          "monte_carlo_discounted_cvar_0.1": report["critic"]["monte_carlo_cvar0.1"],
+          "monte_carlo_bootstrapped_cvar_0.1": report["critic"].get("monte_carlo_bootstrapped_cvar0.1",
+                                                                    float("nan"))}]
 
 
 def comparison_markdown(comparison) -> str:

@@ -115,7 +115,9 @@ def main(argv):
           f"{100 * ev['episodes_with_any']:.0f}% of episodes with any, {ev['per_step']:.4f} per step")
   print(f"critic at the initial states: W1(predicted, Monte-Carlo) = {critic['w1_predicted_vs_monte_carlo']:.3f}; "
         f"predicted mean {critic['predicted_mean']:.2f}, Monte-Carlo discounted mean "
-        f"{critic['monte_carlo_discounted_mean']:.2f}")
+        f"{critic['monte_carlo_discounted_mean']:.2f} up to the time limit, "
+        f"{critic['monte_carlo_bootstrapped_mean']:.2f} with the critic's value of the rest "
+        f"(weight {critic['tail_factor_mean']:.3f})")
   print(f"policy: {100 * policy['saturated_action_fraction']:.1f}% of action components saturated "
         f"(|a| > {evaluation.SATURATION_LEVEL}, where tanh' < 0.01)")
   if levels:
@@ -129,7 +131,9 @@ def main(argv):
              "risk_events_per_episode": float(eps["risk_events"].mean()) if "risk_events" in eps else float("nan"),
              "predicted_mean": crit["predicted_mean"], "predicted_risk": crit[f"predicted_{at}"],
              "monte_carlo_discounted_mean": crit["monte_carlo_discounted_mean"],
-             "monte_carlo_risk": crit[f"monte_carlo_{at}"]}
+             "monte_carlo_risk": crit[f"monte_carlo_{at}"],
+             "monte_carlo_bootstrapped_mean": crit["monte_carlo_bootstrapped_mean"],
+             "monte_carlo_bootstrapped_risk": crit[f"monte_carlo_bootstrapped_{at}"]}
       rows.append(row)
       print(f"level {value:g}: return {row['return_mean']:.1f}, CVaR-0.1 {row['return_cvar_0.1']:.1f}, risky events "
             f"{row['risk_events_per_episode']:.2f}/episode; critic {at} {row['predicted_risk']:.2f} "
@@ -145,13 +149,19 @@ def main(argv):
 def _evaluate(env, builder, spec, policy_fn, policy_params, critic_params, discount, measures):
   """Deterministic episodes on ``env`` and the critic's view at their initial states: (episodes, critic dict,
   (pooled values, weights, distribution))."""
+  import numpy as np
   from sdpg_control import evaluation
   episodes = evaluation.run_episodes(env, policy_fn, policy_params, FLAGS.episodes, discount, FLAGS.seed)
   dist = builder.return_distribution(spec, critic_params, episodes["initial_observations"],
                                      episodes["initial_actions"], FLAGS.seed, FLAGS.critic_samples)
-  critic = evaluation.critic_report(dist, episodes["discounted_returns"], measures)
+  tail = builder.return_distribution(spec, critic_params, episodes["last_observations"], episodes["last_actions"],
+                                     FLAGS.seed, FLAGS.critic_samples)
+  boot = evaluation.bootstrapped_returns(episodes["discounted_returns"], episodes["tail_factors"],
+                                         evaluation.state_means(tail))
+  critic = evaluation.critic_report(dist, episodes["discounted_returns"], measures, bootstrapped=boot)
   critic.update({"discount": discount, "atoms": None if dist.atoms is None else len(dist.atoms),
-                 "samples_per_state": dist.samples.shape[-1] if dist.samples is not None else None})
+                 "samples_per_state": dist.samples.shape[-1] if dist.samples is not None else None,
+                 "tail_factor_mean": float(np.mean(episodes["tail_factors"]))})
   values, weights = evaluation.pooled_prediction(dist)
   return episodes, critic, (values, weights, dist)
 

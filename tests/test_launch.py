@@ -60,6 +60,10 @@ def test_run_smoke_and_evaluate(agent, tmp_path):
   out = workdir / "evaluation"
   report = json.loads((out / "report.json").read_text())
   assert np.isfinite(report["critic"]["w1_predicted_vs_monte_carlo"])
+  # cartpole_balance ends by truncation: the rest past the limit carries 0.99^T of the discount (T agent steps).
+  assert 0.0 < report["critic"]["tail_factor_mean"] < 1.0
+  assert np.isfinite(report["critic"]["monte_carlo_bootstrapped_mean"])
+  assert "monte_carlo_bootstrapped_wang-0.5" in report["critic"]
   assert "predicted_wang-0.5" in report["critic"] and report["num_episodes"] == 3
   assert 0.0 <= report["policy"]["saturated_action_fraction"] <= 1.0
   assert (out / "returns_histogram.png").exists() and (out / "critic_vs_monte_carlo.png").exists()

@@ -105,6 +105,52 @@ def test_run_episodes_counts_saturated_action_components():
   assert episodes["lengths"].tolist() == [4, 4]
 
 
+@pytest.mark.parametrize("terminal", [False, True])
+def test_run_episodes_keeps_the_last_state_and_the_discount_left(terminal):
+  from sdpg_control import evaluation
+  # rewards 1, 2, 4 over a 3-step episode, discount 0.5: G_0 = 1 + 0.5 * 2 + 0.25 * 4 = 3. A truncation (d = 1)
+  # leaves 0.5^3 = 0.125 of the discount for the rest; a termination (d_3 = 0) leaves 0.
+  env = fakes.FakeEnvironment(rewards=[1.0, 2.0, 4.0], episode_length=3, terminal=terminal)
+  policy = lambda params, key, o: o[:2] * 0.1  # a = 0.1 k at the observation [k, k, k]
+  episodes = evaluation.run_episodes(env, policy, None, num_episodes=2, discount=0.5, seed=0)
+  assert episodes["discounted_returns"].tolist() == [3.0, 3.0]
+  assert episodes["tail_factors"].tolist() == ([0.0, 0.0] if terminal else [0.125, 0.125])
+  np.testing.assert_array_equal(episodes["last_observations"], np.full((2, 3), 3.0, np.float32))  # step 3's
+  np.testing.assert_allclose(episodes["last_actions"], np.full((2, 2), 0.3), rtol=1e-6)
+
+
+def test_bootstrapped_returns_and_state_means_by_hand():
+  from sdpg_control import evaluation
+  from sdpg_control.experiments.builder import ReturnDistribution
+  # Categorical: atoms [0, 10, 20], probs [0.5, 0.5, 0] -> mean 5; [0, 0.5, 0.5] -> 15.
+  cat = ReturnDistribution(probs=np.array([[0.5, 0.5, 0.0], [0.0, 0.5, 0.5]]), atoms=np.array([0.0, 10.0, 20.0]))
+  np.testing.assert_allclose(evaluation.state_means(cat), [5.0, 15.0])
+  # Samples: mean of [1, 2, 6] = 3, of [4, 4, 4] = 4.
+  samples = ReturnDistribution(samples=np.array([[1.0, 2.0, 6.0], [4.0, 4.0, 4.0]]))
+  np.testing.assert_allclose(evaluation.state_means(samples), [3.0, 4.0])
+  # G_0 + f_T V(s_T): 3 + 0.125 * 8 = 4; a terminated episode keeps its sum: 5 + 0 * 100 = 5.
+  np.testing.assert_allclose(evaluation.bootstrapped_returns([3.0, 5.0], [0.125, 0.0], [8.0, 100.0]), [4.0, 5.0])
+
+
+def test_critic_report_compares_with_the_bootstrapped_returns_too():
+  from risk import RiskMeasure
+  from sdpg_control import evaluation
+  from sdpg_control.experiments.builder import ReturnDistribution
+  # Two start states, each predicting 10 or 20 with equal weight: pooled mean 15, CVaR-0.5 of each state 10.
+  dist = ReturnDistribution(probs=np.array([[0.5, 0.5], [0.5, 0.5]]), atoms=np.array([10.0, 20.0]))
+  cvar = RiskMeasure("cvar", 0.5)
+  truncated, boot = np.array([8.0, 16.0]), np.array([10.0, 20.0])  # the rest past the limit: +2 and +4
+  report = evaluation.critic_report(dist, truncated, [cvar], bootstrapped=boot)
+  assert report["monte_carlo_discounted_mean"] == 12.0 and report["monte_carlo_bootstrapped_mean"] == 15.0
+  assert report[f"monte_carlo_{cvar}"] == pytest.approx(8.0)               # the worse half of [8, 16]
+  assert report[f"monte_carlo_bootstrapped_{cvar}"] == pytest.approx(10.0)  # of [10, 20]
+  # W1 of the pooled prediction {10: 0.5, 20: 0.5} against {8, 16}: |10 - 8| / 2 + |20 - 16| / 2 = 3; against
+  # {10, 20}: 0.
+  assert report["w1_predicted_vs_monte_carlo"] == pytest.approx(3.0)
+  assert report["w1_predicted_vs_bootstrapped"] == pytest.approx(0.0)
+  assert "monte_carlo_bootstrapped_mean" not in evaluation.critic_report(dist, truncated, [cvar])
+
+
 def test_episode_recorder_keeps_first_observation_action_and_discounted_return():
   from sdpg_control import evaluation
   # rewards 1, 2, 4 over a 3-step episode, discount 0.5: 1 + 0.5 * 2 + 0.25 * 4 = 3
@@ -114,5 +160,8 @@ def test_episode_recorder_keeps_first_observation_action_and_discounted_return()
   assert recorder.discounted_returns == [3.0, 3.0]
   assert len(recorder.first_observations) == 2 and len(recorder.first_actions) == 2
   np.testing.assert_array_equal(recorder.first_observations[0], np.zeros(3, np.float32))  # observation of step 0
+  # The rest past the truncation: 0.5^3 = 0.125 of the discount left, at the observation of step 3.
+  assert recorder.tail_factors == [0.125, 0.125] and len(recorder.last_actions) == 2
+  np.testing.assert_array_equal(recorder.last_observations[1], np.full(3, 3.0, np.float32))
   recorder.clear()
-  assert recorder.first_observations == [] and recorder.discounted_returns == []
+  assert recorder.first_observations == [] and recorder.discounted_returns == [] and recorder.tail_factors == []

@@ -139,6 +139,12 @@ def test_experiment_counts_frames_and_the_ratio_per_frame(tmp_path):
     # cartpole_balance rewards lie in [0, 1] per frame, so a discounted return of 50 agent steps of 2 frames lies in
     # [0, 2 * (1 - 0.99**50) / 0.01] = [0, 79.0]
     assert 0.0 <= float(r["monte_carlo_mean_at_start"]) <= 79.0
+    # The rest past the 1 s limit, from the critic, weighted by 0.99^50 = 0.605: the bootstrapped return differs
+    # from the truncated one (the critic's value at the last state is not 0 at initialisation) and is the same
+    # kind of number (risk = mean with the neutral measure).
+    assert float(r["monte_carlo_bootstrapped_mean_at_start"]) != float(r["monte_carlo_mean_at_start"])
+    assert float(r["monte_carlo_bootstrapped_risk_at_start"]) == pytest.approx(
+        float(r["monte_carlo_bootstrapped_mean_at_start"]), rel=1e-5)
 
 
 def test_old_run_folders_are_read_with_action_repeat_1_and_refused_otherwise():

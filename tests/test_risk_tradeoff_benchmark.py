@@ -72,5 +72,7 @@ def test_a_conditioned_run_gives_one_row_per_level(tmp_path):
   assert rows[0]["env_steps"] == 3000 and rows[0]["seed"] == 2
   # the critic columns are CVaR-0.1's: filled at level 0.1 of a CVaR range only
   assert rows[0]["critic_predicted_cvar_0.1"] == 70.0 and np.isnan(rows[1]["critic_predicted_cvar_0.1"])
+  # a risk_levels.csv from before the bootstrapped Monte-Carlo column: nan, not an error
+  assert np.isnan(rows[0]["monte_carlo_bootstrapped_cvar_0.1"])
   assert module.level_spec("cvar:0.05..1", "0.25") == "cvar0.25" and module.is_range("wang:-1..0")
   assert not module.is_range("wang-0.75")

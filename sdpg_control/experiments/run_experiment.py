@@ -283,16 +283,23 @@ class Experiment:
 
   def _critic_at_start(self) -> dict:
     """The critic's mean and risk (the actor's measure; a range's at the evaluation level) at the evaluation
-    episodes' start states, and the Monte-Carlo mean and risk of their discounted returns."""
+    episodes' start states, and the Monte-Carlo mean and risk of their discounted returns: as summed up to the
+    time limit, and with the rest past it taken from the critic (``evaluation.bootstrapped_returns``)."""
     recorder, measure = self.eval_recorder, self.eval_measure
     critic_params = self.learner.get_variables(["critic"])[0]
     dist = self.builder.return_distribution(self.spec, critic_params, np.stack(recorder.first_observations),
                                             np.stack(recorder.first_actions), self.config.seed)
-    report = evaluation.critic_report(dist, recorder.discounted_returns, [measure])
+    tail = self.builder.return_distribution(self.spec, critic_params, np.stack(recorder.last_observations),
+                                            np.stack(recorder.last_actions), self.config.seed)
+    boot = evaluation.bootstrapped_returns(recorder.discounted_returns, recorder.tail_factors,
+                                           evaluation.state_means(tail))
+    report = evaluation.critic_report(dist, recorder.discounted_returns, [measure], bootstrapped=boot)
     return {"critic_mean_at_start": report["predicted_mean"],
             "monte_carlo_mean_at_start": report["monte_carlo_discounted_mean"],
+            "monte_carlo_bootstrapped_mean_at_start": report["monte_carlo_bootstrapped_mean"],
             "critic_risk_at_start": report[f"predicted_{measure}"],
-            "monte_carlo_risk_at_start": report[f"monte_carlo_{measure}"]}
+            "monte_carlo_risk_at_start": report[f"monte_carlo_{measure}"],
+            "monte_carlo_bootstrapped_risk_at_start": report[f"monte_carlo_bootstrapped_{measure}"]}
 
   def _evaluate(self, scheduled: bool) -> tuple[dict, np.ndarray]:
     """Runs and logs an evaluation; a scheduled one moves the schedule on. Returns its eval.csv row and returns."""
