@@ -70,8 +70,19 @@ def masked_penalised_returns(risky: np.ndarray, reward: np.ndarray, p: float, c:
   risky, reward = np.asarray(risky, bool), np.asarray(reward, float)
   if risky.shape != reward.shape or risky.ndim != 2:
     raise ValueError(f"risky {risky.shape} and reward {reward.shape} must both be [episodes, steps]")
-  risky = np.repeat(risky, draws, axis=0)                             # [E * draws, T]
+  return hazard_penalised_returns(np.where(risky, p, 0.0), reward, c, discount, rng, draws)
+
+
+def hazard_penalised_returns(prob: np.ndarray, reward: np.ndarray, c: float, discount: float,
+                             rng: np.random.Generator, draws: int = 1):
+  """Returns of recorded episodes when each step's reward [E, T] is replaced by ``c`` with that step's own
+  probability ``prob`` [E, T] (a rule whose probability varies with the state: ``point_mass_cliff``'s slip). The
+  same outputs as :func:`penalised_returns`."""
+  prob, reward = np.asarray(prob, float), np.asarray(reward, float)
+  if prob.shape != reward.shape or prob.ndim != 2:
+    raise ValueError(f"prob {prob.shape} and reward {reward.shape} must both be [episodes, steps]")
+  prob = np.repeat(prob, draws, axis=0)                               # [E * draws, T]
   r = np.repeat(reward, draws, axis=0)
-  hits = risky & (rng.random(risky.shape) < p)
+  hits = rng.random(prob.shape) < prob
   r = np.where(hits, c, r)
   return r.sum(1), r @ (discount ** np.arange(r.shape[1])), hits.sum(1)

@@ -263,3 +263,64 @@ def test_speed_penalty_model_by_hand(tmp_path):
   assert rows[4.0]["return_mean"] == pytest.approx(-20.0) and rows[4.0]["discounted_cvar_0.1"] == pytest.approx(-9.375)
   assert rows[4.0]["penalties_per_episode"] == 4
   assert rows[12.0]["return_mean"] == pytest.approx(-20.0)  # the capped reward 1 is replaced just the same
+
+
+def test_point_mass_cliff_slip_probability_and_reward_by_hand():
+  task = envs.make_environment("point_mass_cliff", seed=0).task
+  assert (task.prob, task.penalty) == (0.015, -15.0)
+  # p0 clip((x - 0.10) / 0.18, 0, 1)^2: 0 at 0.10 and below; at 0.19 (half way) 0.015 / 4 = 0.00375; 0.015 from 0.28.
+  for x, expected in [(0.0, 0.0), (0.10, 0.0), (0.19, 0.00375), (0.28, 0.015), (0.29, 0.015)]:
+    assert task.slip_probability(x) == pytest.approx(expected, abs=1e-12)
+  env = envs.make_environment("point_mass_cliff", seed=0)
+  env.reset()
+  # r = clip((x + 0.25) / 0.53, 0, 1): 0.5 at x = 0.015, 1 at 0.28; below x = 0.10 no slip can happen.
+  for x, expected in [(0.015, 0.5), (0.28, 1.0), (-0.29, 0.0)]:
+    env.physics.named.data.qpos[["root_x", "root_y"]] = (x, 0.0)
+    env.physics.forward()
+    reward = env.task.get_reward(env.physics)
+    assert reward == pytest.approx(expected, abs=1e-6) or (x > 0.1 and reward == -15.0)
+
+
+def test_point_mass_cliff_slips_at_the_documented_rate():
+  env = envs.make_environment("point_mass_cliff", seed=0, time_limit=100.0)
+  env.reset()
+
+  def at(x):
+    def pin(physics):  # hold the mass at (x, 0), at rest
+      physics.named.data.qpos[["root_x", "root_y"]] = (x, 0.0)
+      physics.named.data.qvel[:] = 0.0
+    return pin
+
+  # At x = 0.19: p = 0.00375 over 4000 steps, 15 expected (sd 3.9); at 0.28: 0.015, 60 expected (sd 7.7).
+  for x, p in [(0.19, 0.00375), (0.28, 0.015)]:
+    env.reset()
+    rewards = _hold(env, at(x), 4000)
+    hits = int(np.sum(rewards == -15.0))
+    assert envs.episode_risk_events(env) == hits
+    assert abs(hits - 4000 * p) <= _binomial_tolerance(4000, p)
+  env.reset()
+  rewards = _hold(env, at(0.05), 2000)   # short of the hazard: never
+  assert np.all(rewards >= 0.0)
+
+
+def test_point_mass_cliff_scripted_trade_off():
+  # benchmarks/cliff_scripted.py's claim, on fewer episodes: holding at 0.24 has the higher mean return, holding at
+  # 0.15 the higher CVaR-0.1 and fewer slips (benchmarks/results/cliff_scripted.md, 100 episodes x 20 draws: 297.6 /
+  # 250.4 / 2.36 against 286.2 / 262.9 / 0.35).
+  import importlib.util
+  import os
+  import sys
+  bench = os.path.join(os.path.dirname(__file__), "..", "benchmarks")
+  sys.path.insert(0, bench)
+  try:
+    spec = importlib.util.spec_from_file_location("cliff_scripted", os.path.join(bench, "cliff_scripted.py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    table = module.rules_table([0.15, 0.24], [(0.015, -15.0)], episodes=5, discount=0.995, draws=200)
+  finally:
+    sys.path.remove(bench)
+  rows = table["0.015:-15"]["rows"]
+  near, far = rows["0.24"], rows["0.15"]
+  assert near["return_mean"] > far["return_mean"] + 5
+  assert far["return_cvar_0.1"] > near["return_cvar_0.1"] + 5
+  assert far["risk_events_per_episode"] < near["risk_events_per_episode"] - 1

@@ -20,6 +20,18 @@ Per-step rewards of the Control Suite lie in [0, 1]; the penalties below are siz
   policies (``benchmarks/risky_tasks_scripted.py``) show the trade-off: full speed diagonally (through the band's
   upper part) has the higher mean return, the way around the band the higher CVaR-0.1.
 
+``point_mass_cliff`` (a continuous trade-off, after the cliff of risk-sensitive grid worlds):
+  the point mass starts as in ``point_mass_risky`` and is rewarded more the nearer it holds to the right wall:
+  ``r = clip((x + 0.25) / 0.53, 0, 1)`` (1 at x = 0.28; the wall is at 0.29). Beyond x = 0.10 it may slip: at every
+  control step the reward is replaced, with probability ``p0 clip((x - 0.10) / 0.18, 0, 1)^2`` (p0 = 0.015), by the
+  penalty -15. Where to hold is one continuous number, and its risk is met at every step of the hold (about 300 of
+  the 500), not once per episode: a critic sees hundreds of slips in 100k frames, and a local policy gradient can
+  follow the trade-off, which the band of ``point_mass_risky`` did not offer (a path crossing it spends the same
+  time in it whatever its height). Scripted policies holding at x* (``benchmarks/cliff_scripted.py``,
+  ``benchmarks/results/cliff_scripted.md``, 100 episodes x 20 draws): x* = 0.24 has the highest mean (297.6, CVaR-0.1
+  250.4, 2.36 slips per episode), x* = 0.15 the highest CVaR-0.1 (286.2 / 262.9 / 0.35): the tail gains 12.6 for
+  3.8% of the mean, and the discounted returns rank them the same way. Other rules: ``benchmarks/results/cliff_rules.md``.
+
 ``cheetah_run_risky`` / ``walker_run_risky`` (after O-RAAC's Half-Cheetah):
   the task's own reward, except that at every control step with the forward speed above ``v_max`` the reward is
   replaced, with probability p, by the penalty c. The cheetah: ``v_max`` = 3 m/s, p = 0.004, c = -40 (its reward is
@@ -48,8 +60,9 @@ class _Penalty(events.EventCounter):
   prob: float
   penalty: float
 
-  def _penalised(self, reward: float, risky: bool) -> float:
-    hit = bool(risky) and self.random.uniform() < self.prob
+  def _penalised(self, reward: float, risky: bool, prob: Optional[float] = None) -> float:
+    """``prob``: this step's probability, where it varies with the state (default ``self.prob``)."""
+    hit = bool(risky) and self.random.uniform() < (self.prob if prob is None else prob)
     self._record_event(hit)
     return self.penalty if hit else reward
 
@@ -85,6 +98,30 @@ class RiskyPointMass(_Penalty, point_mass.PointMass):
     x = self.position(physics)[0]
     reward = float(np.clip((x - self.start[0]) / (self.goal_x - self.start[0]), 0.0, 1.0))
     return self._penalised(reward, self.in_band(physics))
+
+
+class CliffPointMass(RiskyPointMass):
+  """Point mass rewarded more the nearer it holds to the right wall, where it may slip (module docstring)."""
+
+  reward_span = 0.53      # r = clip((x + 0.25) / 0.53, 0, 1): 1 at x = 0.28
+  hazard_start = 0.10     # the slip probability grows from 0 at x = 0.10 ...
+  hazard_full = 0.28      # ... quadratically to ``prob`` at x = 0.28 (and stays there, up to the wall at 0.29)
+
+  def __init__(self, prob: float = 0.015, penalty: float = -15.0, random=None):
+    super().__init__(prob=prob, penalty=penalty, random=random)
+
+  def in_band(self, physics) -> bool:
+    return self.position(physics)[0] > self.hazard_start
+
+  def slip_probability(self, x: float) -> float:
+    """``p0 clip((x - 0.10) / 0.18, 0, 1)^2``: 0 up to x = 0.10, p0 / 4 at 0.19, p0 from 0.28."""
+    share = np.clip((x - self.hazard_start) / (self.hazard_full - self.hazard_start), 0.0, 1.0)
+    return float(self.prob * share ** 2)
+
+  def get_reward(self, physics):
+    x = self.position(physics)[0]
+    reward = float(np.clip((x - self.start[0]) / self.reward_span, 0.0, 1.0))
+    return self._penalised(reward, x > self.hazard_start, self.slip_probability(x))
 
 
 class RiskyCheetah(_Penalty, cheetah.Cheetah):
@@ -139,6 +176,16 @@ def _point_mass_risky(seed, task_kwargs):
   return point_mass_risky_environment(seed, task_kwargs.get("time_limit", 10.0))
 
 
+def point_mass_cliff_environment(seed, time_limit: float = 10.0, **rule) -> control.Environment:
+  """The raw dm_control environment of ``point_mass_cliff``; ``rule``: ``prob`` / ``penalty`` other than the task's."""
+  physics = point_mass.Physics.from_xml_string(*point_mass.get_model_and_assets())
+  return control.Environment(physics, CliffPointMass(random=seed, **rule), time_limit=time_limit)
+
+
+def _point_mass_cliff(seed, task_kwargs):
+  return point_mass_cliff_environment(seed, task_kwargs.get("time_limit", 10.0))
+
+
 def _cheetah_run_risky(seed, task_kwargs):
   physics = cheetah.Physics.from_xml_string(*cheetah.get_model_and_assets())
   return control.Environment(physics, RiskyCheetah(random=seed), time_limit=task_kwargs.get("time_limit", 10.0))
@@ -152,6 +199,8 @@ def _walker_run_risky(seed, task_kwargs):
 
 RISKY_TASKS = {
     "point_mass_risky": (_point_mass_risky, "point mass crossing a penalty band (p=0.005, -60 per step) or going around it"),
+    "point_mass_cliff": (_point_mass_cliff, "point mass holding near the right wall, where it slips "
+                         "(-15 with p = 0.015 ((x - 0.1) / 0.18)^2 per step)"),
     "cheetah_run_risky": (_cheetah_run_risky, "cheetah_run; above 3 m/s the reward is -40 with p=0.004"),
     "walker_run_risky": (_walker_run_risky, "walker_run; above 2 m/s the reward is -5 with p=0.05"),
 }
