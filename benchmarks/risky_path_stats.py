@@ -1,5 +1,6 @@
-"""The numbers of ``benchmarks/risky_paths.py`` (kept free of flags so that tests load it): one point-mass episode's
-path through or around ``point_mass_risky``'s penalty band, and a run's summary over episodes."""
+"""The numbers of ``benchmarks/risky_paths.py`` and ``benchmarks/cliff_holds.py`` (kept free of flags so that tests
+load it): one point-mass episode's path through or around ``point_mass_risky``'s penalty band, or where it holds on
+``point_mass_cliff``, and a run's summary over episodes."""
 import numpy as np
 
 
@@ -59,4 +60,36 @@ def markdown(rows):
   lines = ["| run | " + " | ".join(title for _, title, _ in COLUMNS) + " |", "|" + "---|" * (len(COLUMNS) + 1)]
   for row in rows:
     lines.append(f"| {row['run']} | " + " | ".join(format(row[k], f) for k, _, f in COLUMNS) + " |")
+  return "\n".join(lines) + "\n"
+
+
+def hold_stats(positions, rewards, hazard, penalty):
+  """One ``point_mass_cliff`` episode [T] of control steps: where the mass holds (mean and std of x over the second
+  half of the episode, when a learned policy has long arrived), slips (penalised steps beyond the hazard's start),
+  steps beyond it, and the return."""
+  late = positions[len(positions) // 2:, 0]
+  return {"return": float(rewards.sum()), "slips": int(np.sum(hazard & (rewards == penalty))),
+          "hazard_steps": int(hazard.sum()), "hold_x": float(late.mean()), "hold_x_std": float(late.std())}
+
+
+def summarise_holds(episodes):
+  """The per-run row of ``cliff_holds.py``: means over episodes and CVaR-0.1 of the return."""
+  import risk
+  returns = np.array([e["return"] for e in episodes])
+  mean = lambda key: float(np.mean([e[key] for e in episodes]))
+  return {"episodes": len(episodes), "return_mean": float(returns.mean()),
+          "return_cvar_0.1": float(risk.RiskMeasure("cvar", 0.1).from_samples(returns)),
+          "slips_per_episode": mean("slips"), "hazard_steps_per_episode": mean("hazard_steps"),
+          "hold_x": mean("hold_x"), "hold_x_std": mean("hold_x_std")}
+
+
+HOLD_COLUMNS = [("return_mean", "mean return", ".1f"), ("return_cvar_0.1", "CVaR-0.1", ".1f"),
+                ("slips_per_episode", "slips / ep", ".2f"), ("hazard_steps_per_episode", "steps beyond 0.1 / ep", ".0f"),
+                ("hold_x", "hold x (2nd half)", ".3f"), ("hold_x_std", "its std within an episode", ".3f")]
+
+
+def holds_markdown(rows):
+  lines = ["| run | " + " | ".join(title for _, title, _ in HOLD_COLUMNS) + " |", "|" + "---|" * (len(HOLD_COLUMNS) + 1)]
+  for row in rows:
+    lines.append(f"| {row['run']} | " + " | ".join(format(row[k], f) for k, _, f in HOLD_COLUMNS) + " |")
   return "\n".join(lines) + "\n"

@@ -31,3 +31,22 @@ def test_a_path_through_the_band_and_one_around_it():
   assert row["return_mean"] == -5.5 and row["return_cvar_0.1"] == -16.0 and np.isclose(row["band_speed"], 0.1)
   assert row["went_around_share"] == 0.5 and row["penalties_per_episode"] == 0.5
   assert "| a | -5.5 | -16.0 | 0.50 |" in module.markdown([{"run": "a", **row}])
+
+
+def test_where_a_cliff_episode_holds_by_hand():
+  module = load_module()
+  # Six control steps: x = 0, 0.1, 0.2 | 0.2, 0.24, 0.22; the second half (steps 3-5) holds at mean x 0.22 with std
+  # sqrt(((0.02)^2 + (0.02)^2 + 0) / 3) = 0.01633. Beyond x = 0.10 (the hazard): steps 2-5, 4 steps; step 4 slipped
+  # (-15), the others earn 0.5 each: return 5 * 0.5 - 15 = -12.5.
+  positions = np.array([[0.0, 0.0], [0.1, 0.0], [0.2, 0.0], [0.2, 0.0], [0.24, 0.0], [0.22, 0.0]])
+  rewards = np.array([0.5, 0.5, 0.5, 0.5, -15.0, 0.5])
+  hazard = positions[:, 0] > 0.10 + 1e-9   # x = 0.1 itself is not beyond 0.10
+  stats = module.hold_stats(positions, rewards, hazard, penalty=-15.0)
+  assert stats["slips"] == 1 and stats["hazard_steps"] == 4 and stats["return"] == -12.5
+  assert np.isclose(stats["hold_x"], 0.22) and np.isclose(stats["hold_x_std"], 0.016330, atol=1e-6)
+  calm = module.hold_stats(positions, np.full(6, 0.5), hazard, penalty=-15.0)   # no slip: return 3
+  row = module.summarise_holds([stats, calm])
+  # means of the two: return (-12.5 + 3) / 2 = -4.75, slips 0.5; CVaR-0.1 of two returns is the lower, -12.5
+  assert np.isclose(row["return_mean"], -4.75) and row["slips_per_episode"] == 0.5
+  assert np.isclose(row["return_cvar_0.1"], -12.5) and np.isclose(row["hold_x"], 0.22)
+  assert "| hold x (2nd half) |" in module.holds_markdown([{"run": "r", **row}])
