@@ -9,10 +9,10 @@ from sdpg_control.testing import fakes
 
 
 def test_every_control_suite_task_is_registered():
-  # dm_control 1.0.52: 51 Control Suite tasks; with this toolkit's 3 risky variants, the 54 task names.
+  # dm_control 1.0.52: 51 Control Suite tasks; with this toolkit's 4 risky variants, the 55 task names.
   from dm_control import suite
   assert len(suite.ALL_TASKS) == 51
-  assert {f"{d}_{t}" for d, t in suite.ALL_TASKS} <= set(envs.all_tasks()) and len(envs.all_tasks()) == 54
+  assert {f"{d}_{t}" for d, t in suite.ALL_TASKS} <= set(envs.all_tasks()) and len(envs.all_tasks()) == 55
 
 
 @pytest.mark.parametrize("task", envs.all_tasks())

@@ -67,16 +67,14 @@ class _Penalty(events.EventCounter):
     return self.penalty if hit else reward
 
 
-class RiskyPointMass(_Penalty, point_mass.PointMass):
-  """Point mass rewarded for reaching the right side, across a band where penalties strike (module docstring)."""
+class _PointMassFromStart(_Penalty, point_mass.PointMass):
+  """``point_mass_easy``'s mass starting at rest at (-0.25, 0) (jitter U(-0.02, 0.02) on each axis), with a
+  penalty rule; subclasses say where it is rewarded and where it is at risk (``in_band``, ``get_reward``)."""
 
   start = (-0.25, 0.0)
   start_jitter = 0.02
-  goal_x = 0.25
-  band_half_width = 0.05   # |x| <= 0.05
-  band_half_height = 0.24  # |y| <= 0.24
 
-  def __init__(self, prob: float = 0.005, penalty: float = -60.0, random=None):
+  def __init__(self, prob: float, penalty: float, random=None):
     self.prob, self.penalty = float(prob), float(penalty)
     super().__init__(randomize_gains=False, random=random)
 
@@ -90,6 +88,17 @@ class RiskyPointMass(_Penalty, point_mass.PointMass):
   def position(self, physics) -> np.ndarray:
     return physics.named.data.geom_xpos["pointmass", :2].copy()
 
+
+class RiskyPointMass(_PointMassFromStart):
+  """Point mass rewarded for reaching the right side, across a band where penalties strike (module docstring)."""
+
+  goal_x = 0.25
+  band_half_width = 0.05   # |x| <= 0.05
+  band_half_height = 0.24  # |y| <= 0.24
+
+  def __init__(self, prob: float = 0.005, penalty: float = -60.0, random=None):
+    super().__init__(prob, penalty, random=random)
+
   def in_band(self, physics) -> bool:
     x, y = self.position(physics)
     return abs(x) <= self.band_half_width and abs(y) <= self.band_half_height
@@ -100,15 +109,16 @@ class RiskyPointMass(_Penalty, point_mass.PointMass):
     return self._penalised(reward, self.in_band(physics))
 
 
-class CliffPointMass(RiskyPointMass):
-  """Point mass rewarded more the nearer it holds to the right wall, where it may slip (module docstring)."""
+class CliffPointMass(_PointMassFromStart):
+  """Point mass rewarded more the nearer it holds to the right wall, where it may slip (module docstring).
+  ``in_band``: beyond the hazard's start, where a slip can happen."""
 
   reward_span = 0.53      # r = clip((x + 0.25) / 0.53, 0, 1): 1 at x = 0.28
   hazard_start = 0.10     # the slip probability grows from 0 at x = 0.10 ...
   hazard_full = 0.28      # ... quadratically to ``prob`` at x = 0.28 (and stays there, up to the wall at 0.29)
 
   def __init__(self, prob: float = 0.015, penalty: float = -15.0, random=None):
-    super().__init__(prob=prob, penalty=penalty, random=random)
+    super().__init__(prob, penalty, random=random)
 
   def in_band(self, physics) -> bool:
     return self.position(physics)[0] > self.hazard_start
