@@ -56,13 +56,6 @@ def record(policy, episodes: int, seed: int = 0):
   return np.array(xs), np.array(rewards)
 
 
-def slip_probabilities(x: np.ndarray, p0: float) -> np.ndarray:
-  """The task's slip probability at each recorded x [E, T] under ``p0`` (``CliffPointMass.slip_probability``)."""
-  task = risky.CliffPointMass
-  share = np.clip((x - task.hazard_start) / (task.hazard_full - task.hazard_start), 0.0, 1.0)
-  return p0 * share ** 2
-
-
 def rules_table(holds, rules, episodes, discount, draws, seed=0):
   """{rule: {"rows": {x*: row}, "best_mean": x*, "best_cvar": x*}} from one recording per policy."""
   recorded = {x: record(hold_policy(x), episodes, seed) for x in holds}
@@ -71,7 +64,7 @@ def rules_table(holds, rules, episodes, discount, draws, seed=0):
     rows = {}
     for x_target, (xs, rewards) in recorded.items():
       returns, discounted, hits = penalty_rules.hazard_penalised_returns(
-          slip_probabilities(xs, p0), rewards, c, discount, rng, draws)
+          risky.CliffPointMass(prob=p0, penalty=c).slip_probability(xs), rewards, c, discount, rng, draws)
       rows[f"{x_target:g}"] = {
           "return_mean": float(returns.mean()), "return_cvar_0.1": float(cvar.from_samples(returns)),
           "discounted_mean": float(discounted.mean()), "discounted_cvar_0.1": float(cvar.from_samples(discounted)),

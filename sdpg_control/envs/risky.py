@@ -123,15 +123,16 @@ class CliffPointMass(_PointMassFromStart):
   def in_band(self, physics) -> bool:
     return self.position(physics)[0] > self.hazard_start
 
-  def slip_probability(self, x: float) -> float:
-    """``p0 clip((x - 0.10) / 0.18, 0, 1)^2``: 0 up to x = 0.10, p0 / 4 at 0.19, p0 from 0.28."""
-    share = np.clip((x - self.hazard_start) / (self.hazard_full - self.hazard_start), 0.0, 1.0)
-    return float(self.prob * share ** 2)
+  def slip_probability(self, x):
+    """``p0 clip((x - 0.10) / 0.18, 0, 1)^2`` at x (a float, or an array of recorded positions): 0 up to x = 0.10,
+    p0 / 4 at 0.19, p0 from 0.28."""
+    share = np.clip((np.asarray(x, np.float64) - self.hazard_start) / (self.hazard_full - self.hazard_start), 0.0, 1.0)
+    return self.prob * share ** 2
 
   def get_reward(self, physics):
     x = self.position(physics)[0]
     reward = float(np.clip((x - self.start[0]) / self.reward_span, 0.0, 1.0))
-    return self._penalised(reward, x > self.hazard_start, self.slip_probability(x))
+    return self._penalised(reward, self.in_band(physics), self.slip_probability(x))
 
 
 class RiskyCheetah(_Penalty, cheetah.Cheetah):
