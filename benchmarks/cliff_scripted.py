@@ -115,13 +115,13 @@ def main(argv):
   text = markdown(table)
   print(text)
   if FLAGS.out:
+    from sdpg_control.experiments import sweep
     os.makedirs(os.path.dirname(FLAGS.out) or ".", exist_ok=True)
-    with open(FLAGS.out, "w") as f:
-      json.dump({"command": command, "episodes": FLAGS.episodes, "draws": FLAGS.draws, "discount": FLAGS.discount,
-                 "rules": table}, f, indent=2)
-    with open(os.path.splitext(FLAGS.out)[0] + ".md", "w") as f:
-      f.write(f"Command: `{command}` (point_mass_cliff; best x* per rule in bold; discounted at {FLAGS.discount} per "
-              f"control step; mean / CVaR-0.1 / slips per episode below)\n\n" + text)
+    sweep.atomic_write(FLAGS.out, json.dumps({"command": command, "episodes": FLAGS.episodes, "draws": FLAGS.draws,
+                                              "discount": FLAGS.discount, "rules": table}, indent=2))
+    sweep.atomic_write(os.path.splitext(FLAGS.out)[0] + ".md",
+                       f"Command: `{command}` (point_mass_cliff; best x* per rule in bold; discounted at "
+                       f"{FLAGS.discount} per control step; mean / CVaR-0.1 / slips per episode below)\n\n" + text)
 
 
 if __name__ == "__main__":
