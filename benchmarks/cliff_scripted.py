@@ -18,10 +18,8 @@ import json
 import os
 
 from absl import app, flags
-import numpy as np
-
-import risk
-import penalty_rules  # noqa: E402  (the benchmarks folder is on sys.path when run as a script)
+import cliff_stats  # noqa: E402  (the benchmarks folder is on sys.path when run as a script)
+import penalty_rules  # noqa: E402
 from sdpg_control.envs import risky
 
 FLAGS = flags.FLAGS
@@ -31,72 +29,6 @@ flags.DEFINE_integer("episodes", 100, "Recorded episodes per policy.")
 flags.DEFINE_integer("draws", 20, "Slip draws per recorded episode.")
 flags.DEFINE_float("discount", 0.995, "Discount per control step of the discounted return.")
 flags.DEFINE_string("out", "", "Write the table as JSON here (and the markdown beside it).")
-
-
-def hold_policy(x_target: float):
-  """PD on x towards ``x_target`` and on y towards 0, both clipped to the actuators' [-1, 1]."""
-  def policy(position, velocity):
-    return np.clip([20.0 * (x_target - position[0]) - 2.0 * velocity[0], -20.0 * position[1] - 2.0 * velocity[1]],
-                   -1.0, 1.0).astype(np.float32)
-  return policy
-
-
-def record(policy, episodes: int, seed: int = 0):
-  """x positions and plain rewards [episodes, 500] of ``policy`` on point_mass_cliff with the slip off."""
-  env = risky.point_mass_cliff_environment(seed, prob=0.0)
-  xs, rewards = [], []
-  for _ in range(episodes):
-    timestep, x, r = env.reset(), [], []
-    while not timestep.last():
-      timestep = env.step(policy(timestep.observation["position"], timestep.observation["velocity"]))
-      x.append(env.task.position(env.physics)[0])   # the reward (and the slip) read the position after the step
-      r.append(float(timestep.reward))
-    xs.append(x)
-    rewards.append(r)
-  return np.array(xs), np.array(rewards)
-
-
-def rules_table(holds, rules, episodes, discount, draws, seed=0):
-  """{rule: {"rows": {x*: row}, "best_mean": x*, "best_cvar": x*}} from one recording per policy."""
-  recorded = {x: record(hold_policy(x), episodes, seed) for x in holds}
-  cvar, rng, table = risk.RiskMeasure("cvar", 0.1), np.random.default_rng(seed), {}
-  for p0, c in rules:
-    rows = {}
-    for x_target, (xs, rewards) in recorded.items():
-      returns, discounted, hits = penalty_rules.hazard_penalised_returns(
-          risky.CliffPointMass(prob=p0, penalty=c).slip_probability(xs), rewards, c, discount, rng, draws)
-      rows[f"{x_target:g}"] = {
-          "return_mean": float(returns.mean()), "return_cvar_0.1": float(cvar.from_samples(returns)),
-          "discounted_mean": float(discounted.mean()), "discounted_cvar_0.1": float(cvar.from_samples(discounted)),
-          "risk_events_per_episode": float(hits.mean()),
-          "hazard_steps_per_episode": float((xs > risky.CliffPointMass.hazard_start).sum(1).mean()),
-          "episodes": episodes, "draws": draws}
-    best = lambda key: max(rows, key=lambda k: rows[k][key])
-    table[f"{p0:g}:{c:g}"] = {"rows": rows, "best_mean": best("return_mean"), "best_cvar": best("return_cvar_0.1"),
-                              "best_discounted_mean": best("discounted_mean"),
-                              "best_discounted_cvar": best("discounted_cvar_0.1")}
-  return table
-
-
-def markdown(table) -> str:
-  lines = ["| rule p0:c | hold x* | steps beyond x = 0.1 | mean return | CVaR-0.1 | discounted mean | "
-           "discounted CVaR-0.1 | slips / episode |", "|---|---|---|---|---|---|---|---|"]
-  for rule, entry in table.items():
-    for x, row in entry["rows"].items():
-      mark = ("**" if x in (entry["best_mean"], entry["best_cvar"]) else "")
-      lines.append(f"| {rule} | {mark}{x}{mark} | {row['hazard_steps_per_episode']:.0f} | {row['return_mean']:.1f} | "
-                   f"{row['return_cvar_0.1']:.1f} | {row['discounted_mean']:.2f} | "
-                   f"{row['discounted_cvar_0.1']:.2f} | {row['risk_events_per_episode']:.2f} |")
-  lines.append("")
-  for rule, entry in table.items():
-    m, v = entry["rows"][entry["best_mean"]], entry["rows"][entry["best_cvar"]]
-    lines.append(f"- {rule}: best mean at x* = {entry['best_mean']} ({m['return_mean']:.1f} / {m['return_cvar_0.1']:.1f}"
-                 f" / {m['risk_events_per_episode']:.2f}), best CVaR-0.1 at x* = {entry['best_cvar']} "
-                 f"({v['return_mean']:.1f} / {v['return_cvar_0.1']:.1f} / {v['risk_events_per_episode']:.2f}): "
-                 f"price {100 * (v['return_mean'] / m['return_mean'] - 1):+.1f}% of the mean, tail "
-                 f"{v['return_cvar_0.1'] - m['return_cvar_0.1']:+.1f}; discounted: best mean at "
-                 f"{entry['best_discounted_mean']}, best CVaR-0.1 at {entry['best_discounted_cvar']}")
-  return "\n".join(lines) + "\n"
 
 
 def main(argv):
@@ -109,10 +41,10 @@ def main(argv):
     task = risky.CliffPointMass()
     rules = [(task.prob, task.penalty)]
   holds = [float(x) for x in FLAGS.holds]
-  table = rules_table(holds, rules, FLAGS.episodes, FLAGS.discount, FLAGS.draws)
+  table = cliff_stats.rules_table(holds, rules, FLAGS.episodes, FLAGS.discount, FLAGS.draws)
   command = (f"python benchmarks/cliff_scripted.py --holds={','.join(FLAGS.holds)} --episodes={FLAGS.episodes} "
              f"--draws={FLAGS.draws}" + (f" --rules={','.join(FLAGS.rules)}" if FLAGS.rules else ""))
-  text = markdown(table)
+  text = cliff_stats.markdown(table)
   print(text)
   if FLAGS.out:
     from sdpg_control.experiments import sweep

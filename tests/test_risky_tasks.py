@@ -307,18 +307,9 @@ def test_point_mass_cliff_scripted_trade_off():
   # benchmarks/cliff_scripted.py's claim, on fewer episodes: holding at 0.24 has the higher mean return, holding at
   # 0.15 the higher CVaR-0.1 and fewer slips (benchmarks/results/cliff_scripted.md, 100 episodes x 20 draws: 297.6 /
   # 250.4 / 2.36 against 286.2 / 262.9 / 0.35).
-  import importlib.util
-  import os
-  import sys
-  bench = os.path.join(os.path.dirname(__file__), "..", "benchmarks")
-  sys.path.insert(0, bench)
-  try:
-    spec = importlib.util.spec_from_file_location("cliff_scripted", os.path.join(bench, "cliff_scripted.py"))
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    table = module.rules_table([0.15, 0.24], [(0.015, -15.0)], episodes=5, discount=0.995, draws=200)
-  finally:
-    sys.path.remove(bench)
+  import benchmark_modules  # noqa: E402  (pytest puts tests/ on sys.path)
+  cliff_stats = benchmark_modules.load("cliff_stats.py", "cliff_stats")
+  table = cliff_stats.rules_table([0.15, 0.24], [(0.015, -15.0)], episodes=5, discount=0.995, draws=200)
   rows = table["0.015:-15"]["rows"]
   near, far = rows["0.24"], rows["0.15"]
   assert near["return_mean"] > far["return_mean"] + 5
