@@ -4,18 +4,23 @@ load it): one point-mass episode's path through or around ``point_mass_risky``'s
 import numpy as np
 
 
-def rollout(env, policy, params, repeat):
-  """One episode: positions [T, 2] and rewards [T] of every control step, and whether each step was in the band."""
+def rollout(env, policy, params, repeat, inner=None, observations=None):
+  """One episode: positions [T, 2] and rewards [T] of every control step, and whether each step was in the band.
+  ``inner``: the task's environment under a wrapper (``env`` by default); ``observations``: a list that receives the
+  observation of every agent step."""
   import jax
-  task, key = env.task, jax.random.PRNGKey(0)
+  inner = env if inner is None else inner
+  task, key = inner.task, jax.random.PRNGKey(0)
   timestep, positions, rewards, band = env.reset(), [], [], []
   while not timestep.last():
+    if observations is not None:
+      observations.append(np.asarray(timestep.observation))
     action = np.asarray(policy(params, key, timestep.observation))
     for _ in range(repeat):
       timestep = env.step(action)
-      positions.append(task.position(env.physics))
+      positions.append(task.position(inner.physics))
       rewards.append(float(timestep.reward))
-      band.append(task.in_band(env.physics))
+      band.append(task.in_band(inner.physics))
       if timestep.last():
         break
   return np.array(positions), np.array(rewards), np.array(band)
@@ -86,10 +91,41 @@ def summarise_holds(episodes):
 HOLD_COLUMNS = [("return_mean", "mean return", ".1f"), ("return_cvar_0.1", "CVaR-0.1", ".1f"),
                 ("slips_per_episode", "slips / ep", ".2f"), ("hazard_steps_per_episode", "steps beyond 0.1 / ep", ".0f"),
                 ("hold_x", "hold x (2nd half)", ".3f"), ("hold_x_std", "its std within an episode", ".3f")]
+SLOPE_COLUMNS = [("action_x_own", "x action at the hold", ".3f"),
+                 ("slope_measure_own", "measure's slope in it", ".2f"), ("slope_mean_own", "mean's slope", ".2f"),
+                 ("action_x_reference", "x action at the top level's hold", ".3f"),
+                 ("slope_measure_reference", "measure's slope there", ".2f")]
 
 
 def holds_markdown(rows):
-  lines = ["| run | " + " | ".join(title for _, title, _ in HOLD_COLUMNS) + " |", "|" + "---|" * (len(HOLD_COLUMNS) + 1)]
+  """The table of ``cliff_holds.py``; a slope column appears where some row has it ("-" in the others)."""
+  columns = HOLD_COLUMNS + [c for c in SLOPE_COLUMNS if any(c[0] in row for row in rows)]
+  lines = ["| run | " + " | ".join(title for _, title, _ in columns) + " |", "|" + "---|" * (len(columns) + 1)]
   for row in rows:
-    lines.append(f"| {row['run']} | " + " | ".join(format(row[k], f) for k, _, f in HOLD_COLUMNS) + " |")
+    lines.append(f"| {row['run']} | " + " | ".join(format(row[k], f) if k in row else "-" for k, _, f in columns) + " |")
   return "\n".join(lines) + "\n"
+
+
+def measure_of(distribution, measure):
+  """A fixed risk measure of each row of a critic's ``ReturnDistribution`` (samples [B, N] or probs [B, K]) -> [B]."""
+  if distribution.samples is not None:
+    return np.asarray(measure.from_samples(distribution.samples))
+  return np.asarray(measure.from_categorical(distribution.probs, distribution.atoms))
+
+
+def action_slopes(distribution_at, observations, actions, measures, step=0.05, component=0):
+  """How the critic's measures change when one action component moves, by central differences.
+
+  ``distribution_at(o [B, O], a [B, A])`` is the critic's ReturnDistribution; ``measures`` maps names to fixed
+  measures. Returns {name: mean over the B states of (rho(a + h e) - rho(a - h e)) / 2h} with e the unit vector of
+  ``component`` and h = ``step``, the actions clipped to [-1, 1] and the difference divided by the step actually taken
+  (so an action at its bound is not counted as flat). On ``point_mass_cliff`` component 0 pushes towards the wall: a
+  negative slope says the critic's measure asks for a step back."""
+  a = np.asarray(actions, np.float32)
+  up, down = a.copy(), a.copy()
+  up[:, component] = np.clip(a[:, component] + step, -1.0, 1.0)
+  down[:, component] = np.clip(a[:, component] - step, -1.0, 1.0)
+  width = up[:, component] - down[:, component]
+  hi, lo = distribution_at(observations, up), distribution_at(observations, down)
+  return {name: float(np.mean((measure_of(hi, m) - measure_of(lo, m)) / np.maximum(width, 1e-6)))
+          for name, m in measures.items()}

@@ -50,3 +50,30 @@ def test_where_a_cliff_episode_holds_by_hand():
   assert np.isclose(row["return_mean"], -4.75) and row["slips_per_episode"] == 0.5
   assert np.isclose(row["return_cvar_0.1"], -12.5) and np.isclose(row["hold_x"], 0.22)
   assert "| hold x (2nd half) |" in module.holds_markdown([{"run": "r", **row}])
+
+
+def test_action_slopes_by_hand():
+  module = load_module()
+  import risk
+  from sdpg_control.experiments.builder import ReturnDistribution
+
+  # A critic whose samples are 2 a_x + (-1, 0, 1) (mean slope 2, every quantile's slope 2) and whose categorical
+  # twin puts p(1) = 0.5 + 0.25 a_x on atoms (0, 1): its mean is p(1), slope 0.25.
+  samples = lambda o, a: ReturnDistribution(samples=2.0 * a[:, :1] + np.array([[-1.0, 0.0, 1.0]]))
+  probs = lambda o, a: ReturnDistribution(probs=np.stack([0.5 - 0.25 * a[:, 0], 0.5 + 0.25 * a[:, 0]], -1),
+                                          atoms=np.array([0.0, 1.0]))
+  o = np.zeros((2, 3), np.float32)
+  # The second state's x action is at the bound 1: up is clipped to 1, down is 0.95, and the difference is divided
+  # by the 0.05 actually taken, so its slope is still 2 (not 1, as a division by 2h would give).
+  a = np.array([[0.0, 0.3], [1.0, -0.2]], np.float32)
+  measures = {"mean": risk.parse("neutral"), "cvar": risk.parse("cvar0.5")}
+  slopes = module.action_slopes(samples, o, a, measures)
+  assert np.isclose(slopes["mean"], 2.0, atol=1e-4) and np.isclose(slopes["cvar"], 2.0, atol=1e-4)
+  assert np.isclose(module.action_slopes(probs, o, a, {"mean": measures["mean"]})["mean"], 0.25, atol=1e-5)
+  # the y component (index 1) moves nothing here
+  assert np.isclose(module.action_slopes(samples, o, a, measures, component=1)["mean"], 0.0, atol=1e-6)
+  row = {"run": "r", **module.summarise_holds([{"return": 1.0, "slips": 0, "hazard_steps": 0, "hold_x": 0.2,
+                                                  "hold_x_std": 0.0}]),
+         "action_x_own": 0.5, "slope_measure_own": -0.25, "slope_mean_own": 0.0}
+  table = module.holds_markdown([row, {"run": "s", **{k: v for k, v in row.items() if k != "slope_mean_own"}}])
+  assert "| 0.500 | -0.25 | 0.00 |" in table and "| 0.500 | -0.25 | - |" in table
