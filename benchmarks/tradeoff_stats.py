@@ -1,7 +1,7 @@
 """The statistics and run-folder reading of benchmarks/risk_tradeoff.py, without its flags (importable by tests).
 
-A risk range's run (``cvar:0.05..1``: one actor conditioned on the level) gives one row per evaluated level, named
-``<range>@<level>``; :func:`compare` pairs each risk-averse arm with the neutral one by seed.
+A risk range's run (``cvar:0.05..1``: one actor conditioned on the level; ``cvar:0.05..1~log`` draws its training
+levels log-uniformly) gives one row per evaluated level, named ``<range>@<level>``; :func:`compare` pairs each risk-averse arm with the neutral one by seed.
 """
 import csv
 import json
@@ -21,6 +21,13 @@ def read_csv(path):
 
 def is_range(risk_spec: str) -> bool:
   return ".." in risk_spec
+
+
+def split_sampling(risk_spec: str):
+  """An arm ``cvar:0.05..1~log`` -> (``cvar:0.05..1``, ``log``): launch/run.py's --risk and --level_sampling (an arm
+  without ``~`` samples its levels uniformly)."""
+  spec, _, sampling = risk_spec.partition("~")
+  return spec, sampling or "uniform"
 
 
 def level_spec(risk_spec: str, level: str) -> str:

@@ -25,6 +25,9 @@ flags.DEFINE_string("risk", "neutral", "Risk measure of the actor objective: neu
                     "wang<eta>, pow<eta>, cpw<eta>, meanstd<lambda>, meanvar<lambda>, semidev<lambda>, entropic<beta>; "
                     "or a range of levels, cvar:0.05..1, wang:-1..0, pow:-2..0: one actor conditioned on the level, "
                     "which evaluate.py --risk / --risk_levels then chooses.")
+flags.DEFINE_enum("level_sampling", "uniform", ["uniform", "log"], "With a risk range: how training draws the "
+                  "actor's levels, uniform on the range or log (log-uniform: as much weight on 0.05-0.1 as on 0.5-1; "
+                  "the range must lie above 0).")
 flags.DEFINE_integer("seed", 0, "Random seed (environments, networks, replay, exploration, noise).")
 flags.DEFINE_enum("preset", "control", ["control", "paper"], "Named defaults of the agent and the experiment: "
                   "control (the Control Suite recipe: agents/*/README.md) or paper (the SDPG paper's settings). "
@@ -71,7 +74,7 @@ def resolve():
   """Validates every flag before anything is created; returns (experiment config, builder factory, workdir)."""
   import risk
   import agents
-  from sdpg_control import envs
+  from sdpg_control import conditioning, envs
   from sdpg_control.experiments import ExperimentConfig, override_config
   from sdpg_control.experiments import config as experiment_config
 
@@ -138,9 +141,17 @@ def resolve():
         min_replay_size=flag("min_replay_size"), checkpoint_every=flag("checkpoint_every"),
         keep_checkpoints=flag("keep_checkpoints"), learner_log_every=flag("learner_log_every"),
         action_repeat=action_repeat, time_limit=flag("time_limit"), updates_per_call=flag("updates_per_call"),
-        update_period=flag("update_period"))
+        update_period=flag("update_period"), level_sampling=flag("level_sampling"))
   except ValueError as e:
     fail(str(e))
+  if isinstance(measure, risk.RiskRange):
+    try:
+      conditioning.check_sampling(measure, experiment.level_sampling)
+    except ValueError as e:
+      fail(f"--level_sampling={experiment.level_sampling}: {e}")
+  elif experiment.level_sampling != "uniform":
+    fail(f"--level_sampling={experiment.level_sampling} applies to a risk range (e.g. --risk=cvar:0.05..1); "
+         f"--risk={measure} is a fixed measure")
   seed = experiment.seed
   workdir = FLAGS.workdir or os.path.join(
       "runs", f"{agent}_{task}_{measure}_seed{seed}_{time.strftime('%Y%m%d-%H%M%S')}")

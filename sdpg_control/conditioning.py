@@ -4,13 +4,16 @@ The level enters the networks as one more observation component, its *feature* `
 in [-1, 1]:
 
 - acting: :class:`LevelObservation` appends the feature to every observation of an environment; a training
-  environment draws a new level uniformly from the range at every reset, an evaluation one holds a fixed level;
-- learning: :func:`relabel` gives every transition of a replay batch a fresh level, drawn uniformly (the same for
-  ``o_tm1`` and ``o_t``): the level changes what the policy does, never the dynamics, so a transition is valid data
+  environment draws a new level from the range at every reset, an evaluation one holds a fixed level;
+- learning: :func:`relabel` gives every transition of a replay batch a fresh level (the same for ``o_tm1`` and
+  ``o_t``): the level changes what the policy does, never the dynamics, so a transition is valid data
   at every level, and the critic, which sees the level too, learns the return distribution of the policy at that
   level;
 - the losses read a transition's level back from its observation (:func:`level_of`) and score the critic's return
   distribution with that level's measure (:func:`risk_of_samples`, :func:`risk_of_categorical`).
+
+Levels are drawn by :func:`draw_levels`: uniformly on the range, or log-uniformly (``sampling="log"``: as much mass
+on [0.05, 0.1] as on [0.5, 1], where the uniform puts a tenth as much on the risk-averse end).
 
 A fixed risk measure (``risk.RiskMeasure``) passes through every function here unchanged, so an agent's code has one
 path for both.
@@ -88,9 +91,30 @@ def risk_of_categorical(measure, probs, atoms, observation):
   return measure.from_categorical(probs, atoms)
 
 
-def relabel(batch: types.Transition, measure: RiskRange, rng: np.random.Generator) -> types.Transition:
-  """The batch [B] with a fresh level per transition, drawn uniformly from the range, in both observations."""
-  levels = rng.uniform(measure.low, measure.high, size=batch.reward.shape).astype(np.float32)
+SAMPLINGS = ("uniform", "log")
+
+
+def check_sampling(measure: RiskRange, sampling: str) -> None:
+  """ValueError naming the problem if ``sampling`` cannot draw the levels of ``measure``."""
+  if sampling not in SAMPLINGS:
+    raise ValueError(f"level sampling {sampling!r} is not one of {', '.join(SAMPLINGS)}")
+  if sampling == "log" and measure.low <= 0.0:
+    raise ValueError(f"level sampling 'log' needs a range above 0; {measure} starts at {measure.low!r}")
+
+
+def draw_levels(measure: RiskRange, rng, size=None, sampling: str = "uniform"):
+  """Levels of the range from ``rng`` (a numpy Generator or RandomState): uniform on [low, high], or with
+  ``sampling="log"`` exp(uniform(log low, log high)) (density 1 / (level log(high / low)))."""
+  check_sampling(measure, sampling)
+  if sampling == "log":
+    return np.exp(rng.uniform(np.log(measure.low), np.log(measure.high), size=size))
+  return rng.uniform(measure.low, measure.high, size=size)
+
+
+def relabel(batch: types.Transition, measure: RiskRange, rng: np.random.Generator,
+            sampling: str = "uniform") -> types.Transition:
+  """The batch [B] with a fresh level per transition (:func:`draw_levels`) in both observations."""
+  levels = np.asarray(draw_levels(measure, rng, batch.reward.shape, sampling), np.float32)
   f = feature(measure, levels)[..., None]
   o = np.concatenate([batch.observation[..., :-1], f], axis=-1)
   o_t = np.concatenate([batch.next_observation[..., :-1], f], axis=-1)
@@ -100,16 +124,18 @@ def relabel(batch: types.Transition, measure: RiskRange, rng: np.random.Generato
 class LevelObservation(wrappers.Wrapper):
   """Appends the risk level's feature to every observation [O] -> [O + 1].
 
-  With ``level=None`` (training) a new level is drawn uniformly from the range at every reset, from the wrapper's
-  own seeded ``random`` (saved and restored with checkpoints, as the perturbations' are); with a level, that level.
+  With ``level=None`` (training) a new level is drawn from the range at every reset (:func:`draw_levels` with
+  ``sampling``), from the wrapper's own seeded ``random`` (saved and restored with checkpoints, as the perturbations'
+  are); with a level, that level.
   """
 
   def __init__(self, environment: dm_env.Environment, measure: RiskRange, seed: int = 0,
-               level: Optional[float] = None):
+               level: Optional[float] = None, sampling: str = "uniform"):
     super().__init__(environment)
     if level is not None:
       measure.measure(level)  # a level outside the range raises, naming the range
-    self._measure, self._fixed = measure, level
+    check_sampling(measure, sampling)
+    self._measure, self._fixed, self._sampling = measure, level, sampling
     self.random = np.random.RandomState(seed)
     self.level = level
     inner = environment.observation_spec()
@@ -121,7 +147,7 @@ class LevelObservation(wrappers.Wrapper):
 
   def reset(self):
     self.level = self._fixed if self._fixed is not None else float(
-        self.random.uniform(self._measure.low, self._measure.high))
+        draw_levels(self._measure, self.random, sampling=self._sampling))
     return self._append(self._environment.reset())
 
   def step(self, action):

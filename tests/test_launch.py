@@ -107,6 +107,8 @@ BAD_FLAGS = [
     (["--task=walker_walk", "--risk=cvar:0.1.."], "malformed high end"),
     (["--task=walker_walk", "--risk=cvar:0.05..1", "--num_actors=2"], "does not work with --num_actors"),
     (["--task=walker_walk+push:rate=1000"], "must lie in [0, 1]"),
+    (["--task=walker_walk", "--risk=wang:-1..0", "--level_sampling=log"], "needs a range above 0"),
+    (["--task=walker_walk", "--risk=cvar0.1", "--level_sampling=log"], "applies to a risk range"),
 ]
 
 
@@ -327,3 +329,33 @@ def test_evaluation_levels_and_refusals():
                         ((fixed, None, ["0.5"]), "needs a run trained with a risk range")):
     with pytest.raises(ValueError, match=re.escape(message)):
       conditioning.evaluation_levels(*args)
+
+
+def test_level_sampling_uniform_and_log():
+  """conditioning.draw_levels on cvar:0.05..1: the share of levels below 0.1 is (0.1 - 0.05) / 0.95 = 0.0526 uniformly
+  and ln(0.1 / 0.05) / ln(1 / 0.05) = 0.6931 / 2.9957 = 0.2314 log-uniformly (20000 draws: a standard error of
+  0.0016 and 0.0030, so +-0.01 is over 3 of them)."""
+  from sdpg_control import envs, types
+  trained = risk.parse("cvar:0.05..1")
+  for sampling, share in (("uniform", 0.0526), ("log", 0.2314)):
+    levels = conditioning.draw_levels(trained, np.random.default_rng(0), 20000, sampling)
+    assert levels.min() >= 0.05 and levels.max() <= 1.0
+    assert abs(np.mean(levels < 0.1) - share) < 0.01, (sampling, np.mean(levels < 0.1))
+  # relabel: each transition's level in both observations, read back by level_of
+  batch = types.Transition(observation=np.zeros((4000, 3), np.float32), action=np.zeros((4000, 1), np.float32),
+                           reward=np.zeros(4000, np.float32), discount=np.ones(4000, np.float32),
+                           next_observation=np.ones((4000, 3), np.float32))
+  out = conditioning.relabel(batch, trained, np.random.default_rng(1), "log")
+  level = conditioning.level_of(trained, out.observation)
+  assert np.allclose(level, conditioning.level_of(trained, out.next_observation))
+  assert np.all(out.observation[:, :2] == 0) and np.all(out.next_observation[:, :2] == 1)
+  assert abs(np.mean(level < 0.1) - 0.2314) < 0.02
+  # the training wrapper draws a level per episode the same way; a range through 0 cannot be log-uniform
+  env = conditioning.LevelObservation(envs.make_environment("cartpole_balance", 0), trained, seed=0, sampling="log")
+  draws = []
+  for _ in range(400):
+    env.reset()
+    draws.append(env.level)
+  assert 0.15 < np.mean(np.array(draws) < 0.1) < 0.32   # 0.2314 +- 3.5 standard errors (0.021)
+  with pytest.raises(ValueError, match=re.escape("needs a range above 0; wang:-1.0..0.0 starts at -1.0")):
+    conditioning.draw_levels(risk.parse("wang:-1..0"), np.random.default_rng(0), 3, "log")

@@ -76,3 +76,6 @@ def test_a_conditioned_run_gives_one_row_per_level(tmp_path):
   assert np.isnan(rows[0]["monte_carlo_bootstrapped_cvar_0.1"])
   assert module.level_spec("cvar:0.05..1", "0.25") == "cvar0.25" and module.is_range("wang:-1..0")
   assert not module.is_range("wang-0.75")
+  assert module.split_sampling("cvar:0.05..1~log") == ("cvar:0.05..1", "log")
+  assert module.split_sampling("cvar:0.05..1") == ("cvar:0.05..1", "uniform")
+  assert module.level_spec("cvar:0.05..1~log", "0.1") == "cvar0.1" and module.is_range("cvar:0.05..1~log")

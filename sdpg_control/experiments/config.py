@@ -34,6 +34,9 @@ class ExperimentConfig(Validated):
   """Agent name: sdpg or d4pg."""
   risk: str = setting("neutral", Check(_risk_spec, "a risk spec (risk.parse: neutral, cvar0.1, wang-0.75, ...)"))
   """Risk spec of the actor objective (risk.parse)."""
+  level_sampling: str = setting("uniform", Choice(("uniform", "log")))
+  """For a risk range (``cvar:0.05..1``): how training draws the actor's levels, ``uniform`` on the range or ``log``
+  (log-uniform, equal mass per factor of the level; needs a range above 0). A fixed measure ignores it."""
   seed: int = setting(0, Int(low=0, high=2 ** 31 - 1))
   """Seeds the environments, the networks, replay sampling, exploration and generator noise."""
   num_steps: int = setting(1_000_000, Int(low=1))
