@@ -43,8 +43,8 @@ from absl import app, flags
 
 from sdpg_control.experiments import sweep
 
-from tradeoff_stats import (collect, compare, comparison_markdown, is_range, level_spec, read_csv,  # noqa: E402
-                            split_sampling)
+from tradeoff_stats import (collect, compare, comparison_markdown, is_range, level_spec, per_task,  # noqa: E402
+                            read_csv, split_sampling)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -62,7 +62,8 @@ flags.DEFINE_string("d4pg_config", "", "D4PG config overrides; empty: the recipe
 flags.DEFINE_list("levels", ["0.1", "0.25", "1"], "Levels at which a risk range's conditioned actor is evaluated.")
 flags.DEFINE_integer("jobs", 2, "Runs at a time.")
 flags.DEFINE_integer("bootstrap", 10000, "Bootstrap resamples of the seeds for the comparison's intervals.")
-flags.DEFINE_string("runs", "runs/risk_tradeoff_recipe", "Where the run folders go.")
+flags.DEFINE_list("runs", ["runs/risk_tradeoff_recipe"], "Where the run folders go: one folder, or one per task "
+                  "(to collect tasks trained in separate sweeps into one comparison).")
 flags.DEFINE_string("out", "benchmarks/results/risk_tradeoff", "Where the results go.")
 flags.DEFINE_bool("train", True, "Train missing runs (False: only collect what is there).")
 
@@ -74,10 +75,10 @@ def run_name(task, agent, risk_spec, seed):
   return f"{task}_{agent}_{risk_spec}_seed{seed}"
 
 
-def train_and_evaluate(task, agent, risk_spec, seed, num_steps, log):
-  """Trains (or resumes) one run and evaluates it; returns its run folder."""
+def train_and_evaluate(task, agent, risk_spec, seed, num_steps, runs, log):
+  """Trains (or resumes) one run in the folder ``runs`` and evaluates it; returns its run folder."""
   name = run_name(task, agent, risk_spec, seed)
-  workdir = os.path.join(FLAGS.runs, name)
+  workdir = os.path.join(runs, name)
   python = sys.executable
   if FLAGS.train and sweep.finished_steps(workdir) < num_steps:
     command = [python, os.path.join(ROOT, "launch/run.py"), f"--workdir={workdir}", f"--num_steps={num_steps}"]
@@ -93,7 +94,7 @@ def train_and_evaluate(task, agent, risk_spec, seed, num_steps, log):
       command += [f"--config={overrides}"] if overrides else []
       command += [f"--level_sampling={sampling}"] if sampling != "uniform" else []
     log(" ".join(command))
-    with open(os.path.join(FLAGS.runs, name + ".log"), "a") as out:
+    with open(os.path.join(runs, name + ".log"), "a") as out:
       subprocess.run(command, check=True, stdout=out, stderr=subprocess.STDOUT)
   report_path = os.path.join(workdir, "evaluation", "report.json")
   fresh = os.path.exists(report_path) and os.path.getmtime(report_path) >= os.path.getmtime(
@@ -113,7 +114,7 @@ def train_and_evaluate(task, agent, risk_spec, seed, num_steps, log):
     command += ([f"--risk={level_spec(risk_spec, '0.1')}", f"--risk_levels={','.join(FLAGS.levels)}"]
                 if is_range(risk_spec) else ["--risk=cvar0.1"])
     log(" ".join(command))
-    with open(os.path.join(FLAGS.runs, name + ".log"), "a") as out:
+    with open(os.path.join(runs, name + ".log"), "a") as out:
       subprocess.run(command, check=True, stdout=out, stderr=subprocess.STDOUT)
   return workdir
 
@@ -194,15 +195,16 @@ def plot(rows, out):
 
 def main(argv):
   del argv
-  steps = [int(s) for s in FLAGS.num_steps]
-  if len(steps) == 1:
-    steps = steps * len(FLAGS.tasks)
-  if len(steps) != len(FLAGS.tasks):
-    raise app.UsageError(f"--num_steps has {len(steps)} values for {len(FLAGS.tasks)} tasks")
+  try:
+    steps = [int(s) for s in per_task(FLAGS.num_steps, FLAGS.tasks, "--num_steps")]
+    folders = per_task(FLAGS.runs, FLAGS.tasks, "--runs")
+  except ValueError as e:
+    raise app.UsageError(str(e))
   unknown = sorted(set(FLAGS.agents) - {"sdpg", "d4pg"})
   if unknown:
     raise app.UsageError(f"--agents: unknown {unknown}; allowed: sdpg, d4pg")
-  os.makedirs(FLAGS.runs, exist_ok=True)
+  for folder in folders:
+    os.makedirs(folder, exist_ok=True)
   os.makedirs(FLAGS.out, exist_ok=True)
   start = time.time()
 
@@ -210,8 +212,8 @@ def main(argv):
     print(f"[{time.time() - start:7.0f} s] {message}", flush=True)
 
   # Seed-major, so that a stopped sweep has whole seeds of every arm to compare.
-  jobs = [(task, agent, risk_spec, seed, n) for seed in FLAGS.seeds for task, n in zip(FLAGS.tasks, steps)
-          for agent in FLAGS.agents for risk_spec in FLAGS.risks]
+  jobs = [(task, agent, risk_spec, seed, n, runs) for seed in FLAGS.seeds
+          for task, n, runs in zip(FLAGS.tasks, steps, folders) for agent in FLAGS.agents for risk_spec in FLAGS.risks]
   done = {}
   with concurrent.futures.ThreadPoolExecutor(FLAGS.jobs) as pool:
     futures = {pool.submit(train_and_evaluate, *job, log): job for job in jobs}
@@ -221,12 +223,12 @@ def main(argv):
         done[job] = future.result()
         log(f"done {run_name(*job[:4])}")
       except subprocess.CalledProcessError as e:
-        log(f"FAILED {run_name(*job[:4])}: {e} (see {FLAGS.runs}/{run_name(*job[:4])}.log)")
+        log(f"FAILED {run_name(*job[:4])}: {e} (see {job[5]}/{run_name(*job[:4])}.log)")
   rows = []
   for job in jobs:
     if job not in done or not os.path.exists(os.path.join(done[job], "evaluation", "report.json")):
       continue
-    task, agent, risk_spec, seed, _ = job
+    task, agent, risk_spec, seed, _, _ = job
     workdir = done[job]
     rows.extend(collect(task, agent, risk_spec, seed, workdir))
     target = os.path.join(FLAGS.out, "runs", run_name(task, agent, risk_spec, seed))
@@ -250,7 +252,7 @@ def main(argv):
   plot(rows, FLAGS.out)
   import jax
   sweep.atomic_write(os.path.join(FLAGS.out, "settings.json"), json.dumps(
-      {"command": " ".join(["python"] + sys.argv), "tasks": FLAGS.tasks, "agents": FLAGS.agents, "risks": FLAGS.risks,
+      {"command": " ".join(["python"] + sys.argv), "runs": folders, "tasks": FLAGS.tasks, "agents": FLAGS.agents, "risks": FLAGS.risks,
        "seeds": FLAGS.seeds, "num_steps": steps, "sdpg_config": FLAGS.sdpg_config, "d4pg_config": FLAGS.d4pg_config,
        "episodes": FLAGS.episodes, "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, {platform.platform()}",
        "python": platform.python_version(), "jax": jax.__version__, "date": time.strftime("%Y-%m-%d")}, indent=2))

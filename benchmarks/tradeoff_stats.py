@@ -23,6 +23,16 @@ def is_range(risk_spec: str) -> bool:
   return ".." in risk_spec
 
 
+def per_task(values, tasks, name: str):
+  """One value for every task, or one per task -> a list as long as ``tasks``; ValueError names the mismatch."""
+  values = list(values)
+  if len(values) == 1:
+    return values * len(tasks)
+  if len(values) != len(tasks):
+    raise ValueError(f"{name} has {len(values)} values for {len(tasks)} tasks; give one, or one per task")
+  return values
+
+
 def split_sampling(risk_spec: str):
   """An arm ``cvar:0.05..1~log`` -> (``cvar:0.05..1``, ``log``): launch/run.py's --risk and --level_sampling (an arm
   without ``~`` samples its levels uniformly)."""

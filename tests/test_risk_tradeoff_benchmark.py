@@ -77,5 +77,9 @@ def test_a_conditioned_run_gives_one_row_per_level(tmp_path):
   assert module.level_spec("cvar:0.05..1", "0.25") == "cvar0.25" and module.is_range("wang:-1..0")
   assert not module.is_range("wang-0.75")
   assert module.split_sampling("cvar:0.05..1~log") == ("cvar:0.05..1", "log")
+  assert module.per_task(["r"], ["a", "b"], "--runs") == ["r", "r"]
+  assert module.per_task(["r", "s"], ["a", "b"], "--runs") == ["r", "s"]
+  with pytest.raises(ValueError, match="--runs has 2 values for 3 tasks; give one, or one per task"):
+    module.per_task(["r", "s"], ["a", "b", "c"], "--runs")
   assert module.split_sampling("cvar:0.05..1") == ("cvar:0.05..1", "uniform")
   assert module.level_spec("cvar:0.05..1~log", "0.1") == "cvar0.1" and module.is_range("cvar:0.05..1~log")
