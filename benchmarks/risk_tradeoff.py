@@ -68,7 +68,8 @@ flags.DEFINE_string("out", "benchmarks/results/risk_tradeoff", "Where the result
 flags.DEFINE_bool("train", True, "Train missing runs (False: only collect what is there).")
 
 METRICS = ["return_mean", "return_cvar_0.1", "return_min", "risk_events_per_episode", "episodes_with_risk_event",
-           "critic_predicted_cvar_0.1", "monte_carlo_discounted_cvar_0.1", "monte_carlo_bootstrapped_cvar_0.1"]
+           "critic_predicted_cvar_0.1", "critic_pooled_cvar_0.1", "monte_carlo_discounted_cvar_0.1",
+           "monte_carlo_bootstrapped_cvar_0.1"]
 
 
 def run_name(task, agent, risk_spec, seed):
@@ -134,15 +135,16 @@ def summarise(rows):
 
 def summary_markdown(summary) -> str:
   lines = ["| task | agent | risk | seeds | frames | mean return | CVaR-0.1 | min | risky events / episode | "
-           "episodes with an event | critic's CVaR-0.1 at s_0 | Monte-Carlo discounted CVaR-0.1 | "
-           "the same with the rest past the time limit |",
-           "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+           "episodes with an event | critic's CVaR-0.1 at s_0 (mean over states) | critic's pooled CVaR-0.1 | "
+           "Monte-Carlo discounted CVaR-0.1 | the same with the rest past the time limit |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
   for s in summary:
     cell = lambda m, fmt: f"{s[m + '_mean']:{fmt}} ± {s[m + '_std']:{fmt}}"
     lines.append(f"| {s['task']} | {s['agent']} | {s['risk']} | {s['seeds']} | {s['env_steps']} | "
                  f"{cell('return_mean', '.1f')} | {cell('return_cvar_0.1', '.1f')} | {cell('return_min', '.1f')} | "
                  f"{cell('risk_events_per_episode', '.2f')} | {cell('episodes_with_risk_event', '.2f')} | "
-                 f"{cell('critic_predicted_cvar_0.1', '.1f')} | {cell('monte_carlo_discounted_cvar_0.1', '.1f')} | "
+                 f"{cell('critic_predicted_cvar_0.1', '.1f')} | {cell('critic_pooled_cvar_0.1', '.1f')} | "
+                 f"{cell('monte_carlo_discounted_cvar_0.1', '.1f')} | "
                  f"{cell('monte_carlo_bootstrapped_cvar_0.1', '.1f')} |")
   return "\n".join(lines) + "\n"
 

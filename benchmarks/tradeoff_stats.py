@@ -102,6 +102,7 @@ def collect(task, agent, risk_spec, seed, workdir):
                    "return_min": nan, "risk_events_per_episode": float(r["risk_events_per_episode"]),
                    "episodes_with_risk_event": nan,
                    "critic_predicted_cvar_0.1": float(r["predicted_risk"]) if at_cvar_01 else nan,
+                   "critic_pooled_cvar_0.1": float(r.get("predicted_pooled_risk") or nan) if at_cvar_01 else nan,
                    "monte_carlo_discounted_cvar_0.1": float(r["monte_carlo_risk"]) if at_cvar_01 else nan,
                    "monte_carlo_bootstrapped_cvar_0.1":
                        float(r.get("monte_carlo_bootstrapped_risk") or nan) if at_cvar_01 else nan})
@@ -116,6 +117,8 @@ def collect(task, agent, risk_spec, seed, workdir):
           # The critic's view at the initial states, against the Monte-Carlo discounted returns from them: summed up
           # to the time limit, and with the critic's value of the rest added (nan in reports from before 2026-12-18).
           "critic_predicted_cvar_0.1": report["critic"]["predicted_cvar0.1"],
+          # the measure of the pooled prediction: what the Monte-Carlo CVaR-0.1 of returns from those states estimates
+          "critic_pooled_cvar_0.1": report["critic"].get("predicted_pooled_cvar0.1", float("nan")),
           "monte_carlo_discounted_cvar_0.1": report["critic"]["monte_carlo_cvar0.1"],
           "monte_carlo_bootstrapped_cvar_0.1": report["critic"].get("monte_carlo_bootstrapped_cvar0.1",
                                                                     float("nan"))}]

@@ -130,6 +130,7 @@ def main(argv):
              "return_cvar_0.1": float(risk.RiskMeasure("cvar", 0.1).from_samples(eps["returns"])),
              "risk_events_per_episode": float(eps["risk_events"].mean()) if "risk_events" in eps else float("nan"),
              "predicted_mean": crit["predicted_mean"], "predicted_risk": crit[f"predicted_{at}"],
+             "predicted_pooled_risk": crit[f"predicted_pooled_{at}"],
              "monte_carlo_discounted_mean": crit["monte_carlo_discounted_mean"],
              "monte_carlo_risk": crit[f"monte_carlo_{at}"],
              "monte_carlo_bootstrapped_mean": crit["monte_carlo_bootstrapped_mean"],

@@ -125,11 +125,26 @@ def critic_view(dist: ReturnDistribution, measure) -> np.ndarray:
   return np.asarray(measure.from_categorical(dist.probs, dist.atoms))
 
 
+def pooled_view(dist: ReturnDistribution, measure) -> float:
+  """The risk measure of the pooled prediction (the equal-weight mixture over states of the predicted distributions).
+
+  This, not the mean over states of each state's measure (:func:`critic_view`), is what the measure of Monte-Carlo
+  returns from those states estimates: the returns pool the spread between start states with the spread within each.
+  For a tail measure the mean of per-state values is the larger (two states certain of 0 and of 10: each state's
+  CVaR-0.1 is its value, mean 5; the pool's CVaR-0.1 is 0), so on a task whose returns vary mostly with the start
+  state the mean of per-state values sits above the Monte-Carlo tail even for an exact critic."""
+  if dist.samples is not None:
+    return float(measure.from_samples(np.asarray(dist.samples).ravel()))   # every state has the same N samples
+  return float(measure.from_categorical(np.asarray(dist.probs).mean(axis=0), dist.atoms))
+
+
 def critic_report(dist: ReturnDistribution, discounted_returns: np.ndarray, measures,
                   bootstrapped: Optional[np.ndarray] = None) -> dict:
   """How the critic's predictions at the start states compare with the Monte-Carlo discounted returns [E] of the
   episodes that followed: W1 of the pooled distributions, the predicted and the actual mean, and for each measure
-  its mean over states of the predicted distributions and its value on the Monte-Carlo returns. With
+  its mean over states of the predicted distributions (``predicted_<m>``), its value on the pooled prediction
+  (``predicted_pooled_<m>``: the one to set against Monte-Carlo, :func:`pooled_view`) and its value on the
+  Monte-Carlo returns. With
   ``bootstrapped`` [E] (``bootstrapped_returns``: the same returns with the rest past the time limit added), the
   Monte-Carlo columns again under ``monte_carlo_bootstrapped_*`` and ``w1_predicted_vs_bootstrapped``: the fair
   comparison for a task that ends by truncation."""
@@ -144,6 +159,7 @@ def critic_report(dist: ReturnDistribution, discounted_returns: np.ndarray, meas
                    "monte_carlo_bootstrapped_mean": float(boot.mean())})
   for measure in measures:
     report[f"predicted_{measure}"] = float(np.mean(critic_view(dist, measure)))
+    report[f"predicted_pooled_{measure}"] = pooled_view(dist, measure)
     report[f"monte_carlo_{measure}"] = float(measure.from_samples(mc))
     if bootstrapped is not None:
       report[f"monte_carlo_bootstrapped_{measure}"] = float(measure.from_samples(boot))

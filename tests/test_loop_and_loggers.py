@@ -151,6 +151,28 @@ def test_critic_report_compares_with_the_bootstrapped_returns_too():
   assert "monte_carlo_bootstrapped_mean" not in evaluation.critic_report(dist, truncated, [cvar])
 
 
+def test_pooled_view_is_the_measure_of_the_mixture_not_the_mean_of_each_state():
+  from risk import RiskMeasure
+  from sdpg_control import evaluation
+  from sdpg_control.experiments.builder import ReturnDistribution
+  cvar = RiskMeasure("cvar", 0.1)
+  # Two states, one certain of 0, one of 10: each state's CVaR-0.1 is its value, their mean 5; the pool is {0: 0.5,
+  # 10: 0.5}, whose lowest 10% lies in 0: CVaR-0.1 0. The Monte-Carlo returns from those states, {0, 10}, have
+  # CVaR-0.1 0 too, so the pooled view is the one that matches an exact critic.
+  cat = ReturnDistribution(probs=np.array([[1.0, 0.0], [0.0, 1.0]]), atoms=np.array([0.0, 10.0]))
+  samples = ReturnDistribution(samples=np.array([[0.0, 0.0], [10.0, 10.0]]))
+  for dist in (cat, samples):
+    report = evaluation.critic_report(dist, np.array([0.0, 10.0]), [cvar])
+    assert report[f"predicted_{cvar}"] == pytest.approx(5.0)
+    assert report[f"predicted_pooled_{cvar}"] == pytest.approx(0.0, abs=1e-5)
+    assert report[f"monte_carlo_{cvar}"] == pytest.approx(0.0, abs=1e-5)
+  # A state's own spread stays in the pool: samples [2, 4] and [6, 8]: pooled [2, 4, 6, 8], CVaR-0.5 = (2 + 4) / 2 = 3
+  # (each state's CVaR-0.5: 2 and 6, mean 4).
+  spread = ReturnDistribution(samples=np.array([[2.0, 4.0], [6.0, 8.0]]))
+  assert evaluation.pooled_view(spread, RiskMeasure("cvar", 0.5)) == pytest.approx(3.0)
+  assert np.mean(evaluation.critic_view(spread, RiskMeasure("cvar", 0.5))) == pytest.approx(4.0)
+
+
 def test_episode_recorder_keeps_first_observation_action_and_discounted_return():
   from sdpg_control import evaluation
   # rewards 1, 2, 4 over a 3-step episode, discount 0.5: 1 + 0.5 * 2 + 0.25 * 4 = 3
