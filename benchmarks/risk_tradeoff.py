@@ -19,8 +19,8 @@ recipe's defaults unless ``--sdpg_config`` / ``--d4pg_config`` say otherwise), t
 
 A risk range among ``--risks`` (issue 17: one actor conditioned on the level, e.g. ``cvar:0.05..1``) is evaluated at
 each of ``--levels`` (``evaluate.py --risk_levels``, the same 100 episodes per level) and gives one row per level,
-named ``<range>@<level>``, compared with the neutral arm like any other; ``cvar:0.05..1~log`` trains the same range
-with its levels drawn log-uniformly (``launch/run.py --level_sampling=log``). Issue 17's comparison:
+named ``<range>@<level>``, compared with the neutral arm like any other; ``cvar:0.05..1~log`` and ``~uniform`` train
+the range with that level sampling (``launch/run.py --level_sampling``; without ``~``, run.py's default ``auto``). Issue 17's comparison:
 
   python benchmarks/risk_tradeoff.py --risks=neutral,cvar0.1,cvar0.25,cvar:0.05..1 --levels=0.1,0.25,1
 
@@ -93,7 +93,7 @@ def train_and_evaluate(task, agent, risk_spec, seed, num_steps, runs, log):
       command += [f"--task={task}", f"--risk={spec}", f"--seed={seed}", f"--agent={agent}",
                   f"--eval_every={FLAGS.eval_every}", "--eval_episodes=10", "--checkpoint_every=10000"]
       command += [f"--config={overrides}"] if overrides else []
-      command += [f"--level_sampling={sampling}"] if sampling != "uniform" else []
+      command += [f"--level_sampling={sampling}"] if sampling != "auto" else []
     log(" ".join(command))
     with open(os.path.join(runs, name + ".log"), "a") as out:
       subprocess.run(command, check=True, stdout=out, stderr=subprocess.STDOUT)

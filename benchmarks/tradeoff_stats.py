@@ -35,9 +35,10 @@ def per_task(values, tasks, name: str):
 
 def split_sampling(risk_spec: str):
   """An arm ``cvar:0.05..1~log`` -> (``cvar:0.05..1``, ``log``): launch/run.py's --risk and --level_sampling (an arm
-  without ``~`` samples its levels uniformly)."""
+  without ``~`` takes run.py's default, ``auto``; its run folders from before 2026-12-18 drew uniformly and resume
+  so)."""
   spec, _, sampling = risk_spec.partition("~")
-  return spec, sampling or "uniform"
+  return spec, sampling or "auto"
 
 
 def level_spec(risk_spec: str, level: str) -> str:

@@ -25,9 +25,9 @@ flags.DEFINE_string("risk", "neutral", "Risk measure of the actor objective: neu
                     "wang<eta>, pow<eta>, cpw<eta>, meanstd<lambda>, meanvar<lambda>, semidev<lambda>, entropic<beta>; "
                     "or a range of levels, cvar:0.05..1, wang:-1..0, pow:-2..0: one actor conditioned on the level, "
                     "which evaluate.py --risk / --risk_levels then chooses.")
-flags.DEFINE_enum("level_sampling", "uniform", ["uniform", "log"], "With a risk range: how training draws the "
-                  "actor's levels, uniform on the range or log (log-uniform: as much weight on 0.05-0.1 as on 0.5-1; "
-                  "the range must lie above 0).")
+flags.DEFINE_enum("level_sampling", "auto", ["auto", "uniform", "log"], "With a risk range: how training draws the "
+                  "actor's levels: uniform on the range, log (log-uniform: as much weight on 0.05-0.1 as on 0.5-1; "
+                  "the range must lie above 0), or auto: log for a range above 0 (cvar:0.05..1), else uniform.")
 flags.DEFINE_integer("seed", 0, "Random seed (environments, networks, replay, exploration, noise).")
 flags.DEFINE_enum("preset", "control", ["control", "paper"], "Named defaults of the agent and the experiment: "
                   "control (the Control Suite recipe: agents/*/README.md) or paper (the SDPG paper's settings). "
@@ -149,7 +149,7 @@ def resolve():
       conditioning.check_sampling(measure, experiment.level_sampling)
     except ValueError as e:
       fail(f"--level_sampling={experiment.level_sampling}: {e}")
-  elif experiment.level_sampling != "uniform":
+  elif experiment.level_sampling == "log":
     fail(f"--level_sampling={experiment.level_sampling} applies to a risk range (e.g. --risk=cvar:0.05..1); "
          f"--risk={measure} is a fixed measure")
   seed = experiment.seed

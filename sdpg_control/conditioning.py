@@ -13,7 +13,9 @@ in [-1, 1]:
   distribution with that level's measure (:func:`risk_of_samples`, :func:`risk_of_categorical`).
 
 Levels are drawn by :func:`draw_levels`: uniformly on the range, or log-uniformly (``sampling="log"``: as much mass
-on [0.05, 0.1] as on [0.5, 1], where the uniform puts a tenth as much on the risk-averse end).
+on [0.05, 0.1] as on [0.5, 1], where the uniform puts a tenth as much on the risk-averse end); ``auto`` (the
+default of launch/run.py) takes log-uniform for a range above 0. On point_mass_cliff the uniform draw left D4PG's
+conditioned actor as cautious at level 0.1 as at 1, the log-uniform one made it level-aware (README, issue 17).
 
 A fixed risk measure (``risk.RiskMeasure``) passes through every function here unchanged, so an agent's code has one
 path for both.
@@ -91,21 +93,31 @@ def risk_of_categorical(measure, probs, atoms, observation):
   return measure.from_categorical(probs, atoms)
 
 
-SAMPLINGS = ("uniform", "log")
+SAMPLINGS = ("auto", "uniform", "log")
+
+
+def resolve_sampling(measure, sampling: str) -> str:
+  """``auto`` -> ``log`` for a range above 0 (cvar:0.05..1), ``uniform`` otherwise; the others as they are."""
+  if sampling == "auto":
+    return "log" if is_conditioned(measure) and measure.low > 0.0 else "uniform"
+  return sampling
 
 
 def check_sampling(measure: RiskRange, sampling: str) -> None:
   """ValueError naming the problem if ``sampling`` cannot draw the levels of ``measure``."""
   if sampling not in SAMPLINGS:
     raise ValueError(f"level sampling {sampling!r} is not one of {', '.join(SAMPLINGS)}")
+  sampling = resolve_sampling(measure, sampling)
   if sampling == "log" and measure.low <= 0.0:
     raise ValueError(f"level sampling 'log' needs a range above 0; {measure} starts at {measure.low!r}")
 
 
 def draw_levels(measure: RiskRange, rng, size=None, sampling: str = "uniform"):
   """Levels of the range from ``rng`` (a numpy Generator or RandomState): uniform on [low, high], or with
-  ``sampling="log"`` exp(uniform(log low, log high)) (density 1 / (level log(high / low)))."""
+  ``sampling="log"`` exp(uniform(log low, log high)) (density 1 / (level log(high / low))); ``auto``: see
+  :func:`resolve_sampling`."""
   check_sampling(measure, sampling)
+  sampling = resolve_sampling(measure, sampling)
   if sampling == "log":
     return np.exp(rng.uniform(np.log(measure.low), np.log(measure.high), size=size))
   return rng.uniform(measure.low, measure.high, size=size)

@@ -359,3 +359,22 @@ def test_level_sampling_uniform_and_log():
   assert 0.15 < np.mean(np.array(draws) < 0.1) < 0.32   # 0.2314 +- 3.5 standard errors (0.021)
   with pytest.raises(ValueError, match=re.escape("needs a range above 0; wang:-1.0..0.0 starts at -1.0")):
     conditioning.draw_levels(risk.parse("wang:-1..0"), np.random.default_rng(0), 3, "log")
+  # auto (the default): log-uniform for a range above 0, uniform for one through 0 (and for a fixed measure)
+  assert conditioning.resolve_sampling(trained, "auto") == "log"
+  assert conditioning.resolve_sampling(risk.parse("wang:-1..0"), "auto") == "uniform"
+  assert conditioning.resolve_sampling(risk.parse("cvar0.1"), "auto") == "uniform"
+  assert ExperimentConfig(task="cartpole_balance").level_sampling == "auto"
+  wang = conditioning.draw_levels(risk.parse("wang:-1..0"), np.random.default_rng(0), 20000, "auto")
+  assert abs(np.mean(wang < -0.5) - 0.5) < 0.01   # uniform on [-1, 0]: half below -0.5
+
+
+def test_a_run_saved_before_level_sampling_resumes_with_uniform_levels():
+  # Conditioned runs saved before 2026-12-18 drew their levels uniformly and have no level_sampling: reading one back
+  # (run.py --resume, evaluate.py, a checkpoint's copy) gives "uniform", not today's default "auto".
+  from sdpg_control.experiments import config as experiment_config
+  old = {"format": experiment_config.RUN_FORMAT, "agent": "d4pg", "risk": "cvar:0.05..1", "agent_config": {},
+         "experiment": {"task": "point_mass_cliff", "risk": "cvar:0.05..1"}}
+  upgraded = experiment_config.upgrade_run_description(old)
+  assert upgraded["experiment"]["level_sampling"] == "uniform"
+  new = {**old, "experiment": {**old["experiment"], "level_sampling": "log"}}
+  assert experiment_config.upgrade_run_description(new)["experiment"]["level_sampling"] == "log"

@@ -81,5 +81,6 @@ def test_a_conditioned_run_gives_one_row_per_level(tmp_path):
   assert module.per_task(["r", "s"], ["a", "b"], "--runs") == ["r", "s"]
   with pytest.raises(ValueError, match="--runs has 2 values for 3 tasks; give one, or one per task"):
     module.per_task(["r", "s"], ["a", "b", "c"], "--runs")
-  assert module.split_sampling("cvar:0.05..1") == ("cvar:0.05..1", "uniform")
+  assert module.split_sampling("cvar:0.05..1") == ("cvar:0.05..1", "auto")
+  assert module.split_sampling("cvar:0.05..1~uniform") == ("cvar:0.05..1", "uniform")
   assert module.level_spec("cvar:0.05..1~log", "0.1") == "cvar0.1" and module.is_range("cvar:0.05..1~log")

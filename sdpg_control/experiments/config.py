@@ -34,9 +34,11 @@ class ExperimentConfig(Validated):
   """Agent name: sdpg or d4pg."""
   risk: str = setting("neutral", Check(_risk_spec, "a risk spec (risk.parse: neutral, cvar0.1, wang-0.75, ...)"))
   """Risk spec of the actor objective (risk.parse)."""
-  level_sampling: str = setting("uniform", Choice(("uniform", "log")))
-  """For a risk range (``cvar:0.05..1``): how training draws the actor's levels, ``uniform`` on the range or ``log``
-  (log-uniform, equal mass per factor of the level; needs a range above 0). A fixed measure ignores it."""
+  level_sampling: str = setting("auto", Choice(("auto", "uniform", "log")))
+  """For a risk range (``cvar:0.05..1``): how training draws the actor's levels, ``uniform`` on the range, ``log``
+  (log-uniform, equal mass per factor of the level; needs a range above 0) or ``auto``: ``log`` for a range above 0,
+  else ``uniform`` (measured on point_mass_cliff: the README, issue 17). A fixed measure ignores it.
+  Runs saved before the option existed drew uniformly and are read back with ``uniform``."""
   seed: int = setting(0, Int(low=0, high=2 ** 31 - 1))
   """Seeds the environments, the networks, replay sampling, exploration and generator noise."""
   num_steps: int = setting(1_000_000, Int(low=1))
@@ -212,10 +214,18 @@ def upgrade_run_description(description: dict, where: str = "run") -> dict:
                              "agent_config": agent_config})
 
 
+_ADDED_EXPERIMENT_FIELDS = {"level_sampling": "uniform"}
+"""Experiment fields added since runs were first saved, at the values those runs ran with."""
+
+
 def _with_added_fields(description: dict) -> dict:
-  """The description with the agent fields added since it was saved, at the values that reproduce that run."""
+  """The description with the agent and experiment fields added since it was saved, at the values that reproduce
+  that run."""
   added = _ADDED_AGENT_FIELDS.get(description.get("agent"), {})
-  return {**description, "agent_config": {**added, **description["agent_config"]}}
+  out = {**description, "agent_config": {**added, **description["agent_config"]}}
+  if "experiment" in description:
+    out["experiment"] = {**_ADDED_EXPERIMENT_FIELDS, **description["experiment"]}
+  return out
 
 
 def target_lag_frames(agent_config, experiment: ExperimentConfig) -> Optional[float]:

@@ -129,12 +129,12 @@ class Experiment:
     if conditioning.is_conditioned(self.measure):
       # One actor for every level of the range: training episodes draw a level each, evaluation holds the range's
       # upper end (its least risk-averse level), and every replay batch is relabelled with fresh levels.
-      self.env = conditioning.LevelObservation(self.env, self.measure, seed=seed + 20_000,
-                                               sampling=config.level_sampling)
+      sampling = conditioning.resolve_sampling(self.measure, config.level_sampling)
+      self.env = conditioning.LevelObservation(self.env, self.measure, seed=seed + 20_000, sampling=sampling)
       self.eval_measure = self.measure.measure(self.measure.high)
       self.eval_env = conditioning.LevelObservation(self.eval_env, self.measure, level=self.measure.high)
       self._level_rng = np.random.default_rng(seed + 30_000)
-      sample_levels = lambda batch: conditioning.relabel(batch, self.measure, self._level_rng, config.level_sampling)
+      sample_levels = lambda batch: conditioning.relabel(batch, self.measure, self._level_rng, sampling)
     self.spec = specs.make_environment_spec(self.env)
     self.counter = counting.Counter()
     self.replay = ReplayBuffer(agent_config.max_replay_size, self.spec.obs_dim, self.spec.act_dim, seed=seed)
