@@ -25,7 +25,7 @@ from absl import app, flags
 import numpy as np
 
 FLAGS = flags.FLAGS
-flags.DEFINE_list("workdirs", [], "Run folders of launch/run.py trained on point_mass_cliff (a fixed risk level).")
+flags.DEFINE_list("workdirs", [], "Run folders of launch/run.py trained on point_mass_cliff (a fixed level or a range).")
 flags.DEFINE_integer("episodes", 50, "Episodes per run.")
 flags.DEFINE_integer("seed", 4321, "Seed of the start states and the slip draws.")
 flags.DEFINE_list("levels", ["0.1", "0.25", "1"], "Levels at which a conditioned run is evaluated.")
@@ -45,7 +45,6 @@ def late(observations):
 
 def run_level(run, policy, params, critic_params, level):
   """Episodes of ``run``'s policy at ``level`` (None: a fixed-level run): (the row's numbers, the hold states)."""
-  import risk
   from sdpg_control import conditioning
   env = run.env if level is None else conditioning.LevelObservation(run.env, run.measure, level=level)
   repeat = run.saved["experiment"]["action_repeat"]

@@ -15,7 +15,7 @@ in [-1, 1]:
 Levels are drawn by :func:`draw_levels`: uniformly on the range, or log-uniformly (``sampling="log"``: as much mass
 on [0.05, 0.1] as on [0.5, 1], where the uniform puts a tenth as much on the risk-averse end); ``auto`` (the
 default of launch/run.py) takes log-uniform for a range above 0. On point_mass_cliff the uniform draw left D4PG's
-conditioned actor as cautious at level 0.1 as at 1, the log-uniform one made it level-aware (README, issue 17).
+conditioned actor as bold at level 0.1 as at 1, the log-uniform one made it level-aware (README, issue 17).
 
 A fixed risk measure (``risk.RiskMeasure``) passes through every function here unchanged, so an agent's code has one
 path for both.
