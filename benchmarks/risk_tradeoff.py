@@ -20,7 +20,8 @@ recipe's defaults unless ``--sdpg_config`` / ``--d4pg_config`` say otherwise), t
 A risk range among ``--risks`` (issue 17: one actor conditioned on the level, e.g. ``cvar:0.05..1``) is evaluated at
 each of ``--levels`` (``evaluate.py --risk_levels``, the same 100 episodes per level) and gives one row per level,
 named ``<range>@<level>``, compared with the neutral arm like any other; ``cvar:0.05..1~log`` and ``~uniform`` train
-the range with that level sampling (``launch/run.py --level_sampling``; without ``~``, run.py's default ``auto``). Issue 17's comparison:
+the range with that level sampling (``launch/run.py --level_sampling``; without ``~``, run.py's default ``auto``).
+Issue 17's comparison:
 
   python benchmarks/risk_tradeoff.py --risks=neutral,cvar0.1,cvar0.25,cvar:0.05..1 --levels=0.1,0.25,1
 
@@ -254,7 +255,8 @@ def main(argv):
   plot(rows, FLAGS.out)
   import jax
   sweep.atomic_write(os.path.join(FLAGS.out, "settings.json"), json.dumps(
-      {"command": " ".join(["python"] + sys.argv), "runs": folders, "tasks": FLAGS.tasks, "agents": FLAGS.agents, "risks": FLAGS.risks,
+      {"command": " ".join(["python"] + sys.argv), "runs": folders, "tasks": FLAGS.tasks, "agents": FLAGS.agents,
+       "risks": FLAGS.risks,
        "seeds": FLAGS.seeds, "num_steps": steps, "sdpg_config": FLAGS.sdpg_config, "d4pg_config": FLAGS.d4pg_config,
        "episodes": FLAGS.episodes, "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, {platform.platform()}",
        "python": platform.python_version(), "jax": jax.__version__, "date": time.strftime("%Y-%m-%d")}, indent=2))

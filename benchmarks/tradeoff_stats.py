@@ -1,7 +1,8 @@
 """The statistics and run-folder reading of benchmarks/risk_tradeoff.py, without its flags (importable by tests).
 
 A risk range's run (``cvar:0.05..1``: one actor conditioned on the level; ``cvar:0.05..1~log`` draws its training
-levels log-uniformly) gives one row per evaluated level, named ``<range>@<level>``; :func:`compare` pairs each risk-averse arm with the neutral one by seed.
+levels log-uniformly) gives one row per evaluated level, named ``<range>@<level>``; :func:`compare` pairs each
+risk-averse arm with the neutral one by seed.
 """
 import csv
 import json
