@@ -35,7 +35,8 @@ flags.DEFINE_string("out", "", "Write the summary here as JSON (and a .md table 
 TASK = "point_mass_cliff"
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from fixed_level_run import open_run  # noqa: E402
-from risky_path_stats import action_slopes, hold_stats, holds_markdown, rollout, summarise_holds  # noqa: E402
+from risky_path_stats import (action_slopes, hold_stats, holds_markdown, rollout,  # noqa: E402
+                              summarise_holds)
 
 
 def late(observations):

@@ -100,7 +100,8 @@ SLOPE_COLUMNS = [("action_x_own", "x action at the hold", ".3f"),
 def holds_markdown(rows):
   """The table of ``cliff_holds.py``; a slope column appears where some row has it ("-" in the others)."""
   columns = HOLD_COLUMNS + [c for c in SLOPE_COLUMNS if any(c[0] in row for row in rows)]
-  lines = ["| run | " + " | ".join(title for _, title, _ in columns) + " |", "|" + "---|" * (len(columns) + 1)]
+  lines = ["| run | " + " | ".join(title for _, title, _ in columns) + " |",
+           "|" + "---|" * (len(columns) + 1)]
   for row in rows:
     lines.append(f"| {row['run']} | " + " | ".join(format(row[k], f) if k in row else "-" for k, _, f in columns) + " |")
   return "\n".join(lines) + "\n"
