@@ -25,7 +25,8 @@ from absl import app, flags
 import numpy as np
 
 FLAGS = flags.FLAGS
-flags.DEFINE_list("workdirs", [], "Run folders of launch/run.py trained on point_mass_cliff (a fixed level or a range).")
+flags.DEFINE_list("workdirs", [], "Run folders of launch/run.py trained on point_mass_cliff (a fixed level or a "
+                  "range).")
 flags.DEFINE_integer("episodes", 50, "Episodes per run.")
 flags.DEFINE_integer("seed", 4321, "Seed of the start states and the slip draws.")
 flags.DEFINE_list("levels", ["0.1", "0.25", "1"], "Levels at which a conditioned run is evaluated.")

@@ -103,7 +103,8 @@ def holds_markdown(rows):
   lines = ["| run | " + " | ".join(title for _, title, _ in columns) + " |",
            "|" + "---|" * (len(columns) + 1)]
   for row in rows:
-    lines.append(f"| {row['run']} | " + " | ".join(format(row[k], f) if k in row else "-" for k, _, f in columns) + " |")
+    cells = (format(row[k], f) if k in row else "-" for k, _, f in columns)
+    lines.append(f"| {row['run']} | " + " | ".join(cells) + " |")
   return "\n".join(lines) + "\n"
 
 
