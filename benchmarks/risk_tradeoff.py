@@ -55,7 +55,7 @@ flags.DEFINE_list("tasks", ["point_mass_cliff", "cheetah_run_risky"],
 flags.DEFINE_list("agents", ["sdpg", "d4pg"], "Agents.")
 flags.DEFINE_list("risks", ["neutral", "cvar0.1", "wang-0.75"], "Actor risk specs; the first is the baseline.")
 flags.DEFINE_list("seeds", ["0", "1", "2", "3", "4"], "Seeds.")
-flags.DEFINE_list("num_steps", ["50000", "100000"], "Training frames, one per task (or one for all).")
+flags.DEFINE_list("num_steps", ["100000"], "Training frames, one per task (or one for all).")
 flags.DEFINE_integer("eval_every", 10000, "Frames between training-time evaluations (10 episodes each).")
 flags.DEFINE_integer("episodes", 100, "Evaluation episodes per seed of the final policy.")
 flags.DEFINE_string("sdpg_config", "", "SDPG config overrides (launch/run.py --config); empty: the recipe.")
