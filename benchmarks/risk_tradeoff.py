@@ -12,6 +12,9 @@ recipe's defaults unless ``--sdpg_config`` / ``--d4pg_config`` say otherwise), t
 - ``comparison.csv`` / ``comparison.md``: per task x agent x risk-averse spec x metric (return_mean,
   return_cvar_0.1, risk_events_per_episode), the difference risk-averse minus neutral (mean over the seeds both
   have, paired by seed) and its 95% bootstrap interval over seeds (:func:`paired_bootstrap`);
+- ``conditioned.csv`` / ``conditioned.md`` (with a risk range and fixed arms at its levels): each level of the
+  conditioned actor against the fixed-level arm trained at it (``cvar0.25`` at 0.25; ``neutral`` at CVaR's level 1),
+  the fixed arm's 95% bootstrap interval over seeds, a verdict, and whether each curve is monotone in the level;
 - ``tradeoff.png``: mean against CVaR-0.1 of each run's evaluation returns, one marker per seed and risk, a panel
   per task and agent; ``learning_curves.png``: evaluation return during training, mean and range over seeds;
 - each run's ``config.json``, ``eval.csv``, ``learner.csv``, ``eval_report.json`` and ``evaluation/report.json``
@@ -44,8 +47,9 @@ from absl import app, flags
 
 from sdpg_control.experiments import sweep
 
-from tradeoff_stats import (collect, compare, comparison_markdown, is_range, level_spec, per_task,  # noqa: E402
-                            read_csv, split_sampling)
+from tradeoff_stats import (collect, compare, comparison_markdown, conditioned_markdown,  # noqa: E402
+                            conditioned_vs_fixed, is_range, level_curves, level_spec, per_task, read_csv,
+                            split_sampling)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -252,6 +256,10 @@ def main(argv):
   if comparison:
     sweep.write_csv(os.path.join(FLAGS.out, "comparison.csv"), comparison)
     sweep.atomic_write(os.path.join(FLAGS.out, "comparison.md"), comparison_markdown(comparison))
+  check = conditioned_vs_fixed(rows, num_resamples=FLAGS.bootstrap)
+  if check:   # issue 17: each conditioned level against the fixed-level arm trained at it
+    sweep.write_csv(os.path.join(FLAGS.out, "conditioned.csv"), check)
+    sweep.atomic_write(os.path.join(FLAGS.out, "conditioned.md"), conditioned_markdown(check, level_curves(check)))
   plot(rows, FLAGS.out)
   import jax
   sweep.atomic_write(os.path.join(FLAGS.out, "settings.json"), json.dumps(

@@ -136,3 +136,100 @@ def comparison_markdown(comparison) -> str:
                  f"[{c['ci_low']:+.2f}, {c['ci_high']:+.2f}] |")
   return "\n".join(lines) + ("\n\n(* the interval excludes 0; paired by seed, percentile bootstrap over seeds; "
                               f"never marked below {MIN_SEEDS} seeds, where it is only the seeds' range)\n")
+
+
+# Which way is better for each compared metric (issue 17's targets: a higher CVaR-0.1, fewer risky events).
+HIGHER_IS_BETTER = {"return_mean": True, "return_cvar_0.1": True, "risk_events_per_episode": False}
+
+
+def fixed_arm(range_arm: str, level: float, risks) -> str:
+  """The fixed-level arm among ``risks`` that a conditioned arm at ``level`` is held against: ``cvar0.1`` for
+  ``cvar:0.05..1~log`` at 0.1; at CVaR's level 1 (the mean) ``cvar1`` if it was trained, else ``neutral``; None if
+  neither is among ``risks``."""
+  spec, _ = split_sampling(range_arm)
+  fixed = level_spec(spec, f"{level:g}")
+  if fixed in risks:
+    return fixed
+  if spec.startswith("cvar:") and level == 1.0 and "neutral" in risks:
+    return "neutral"
+  return None
+
+
+def conditioned_vs_fixed(rows, metrics=COMPARED, num_resamples: int = 10000):
+  """Issue 17's check, one row per (task, agent, conditioned arm, level, metric) that has a fixed arm at that level:
+  the conditioned actor's mean over its seeds against the fixed arm's mean and the 95% percentile bootstrap interval
+  of that mean over the fixed arm's seeds; ``verdict`` is ``within``, ``better`` (above the interval for a return,
+  below it for risky events) or ``worse``, and ``ok`` is True unless worse. Fewer than MIN_SEEDS fixed seeds give no
+  verdict (the interval is only their range)."""
+  risks = {r["risk"] for r in rows}
+  out = []
+  for task, agent, label in sorted({(r["task"], r["agent"], r["risk"]) for r in rows if "@" in r["risk"]}):
+    range_arm, _, level = label.rpartition("@")
+    fixed = fixed_arm(range_arm, float(level), risks)
+    if fixed is None:
+      continue
+    cond = [r for r in rows if (r["task"], r["agent"], r["risk"]) == (task, agent, label)]
+    base = [r for r in rows if (r["task"], r["agent"], r["risk"]) == (task, agent, fixed)]
+    if not cond or not base:
+      continue
+    for metric in metrics:
+      fixed_mean, low, high = paired_bootstrap([r[metric] for r in base], num_resamples)
+      value = float(np.mean([r[metric] for r in cond]))
+      above, below = value > high, value < low
+      if len(base) < MIN_SEEDS:
+        verdict = "too few seeds"
+      elif not (above or below):
+        verdict = "within"
+      else:
+        verdict = "better" if above == HIGHER_IS_BETTER[metric] else "worse"
+      out.append({"task": task, "agent": agent, "conditioned": range_arm, "level": float(level), "metric": metric,
+                  "fixed": fixed, "fixed_seeds": len(base), "conditioned_seeds": len(cond),
+                  "fixed_mean": fixed_mean, "fixed_ci_low": low, "fixed_ci_high": high, "conditioned_mean": value,
+                  "verdict": verdict, "ok": verdict in ("within", "better")})
+  return out
+
+
+def is_monotone(levels, values, higher_is_better: bool) -> bool:
+  """True when a lower level never gives a worse value: along increasing levels, a metric where higher is better
+  never rises, and one where lower is better (risky events) never falls (ties allowed)."""
+  v = np.asarray(values, np.float64)[np.argsort(np.asarray(levels, np.float64))]
+  steps = np.diff(v)
+  return bool(np.all(steps <= 0.0) if higher_is_better else np.all(steps >= 0.0))
+
+
+def level_curves(check):
+  """Per (task, agent, conditioned arm, metric) of :func:`conditioned_vs_fixed`'s rows: the levels, the
+  conditioned and the fixed means along them, and whether each curve is monotone (:func:`is_monotone`)."""
+  out = []
+  for key in sorted({(c["task"], c["agent"], c["conditioned"], c["metric"]) for c in check}):
+    group = sorted((c for c in check if (c["task"], c["agent"], c["conditioned"], c["metric"]) == key),
+                   key=lambda c: c["level"])
+    levels = [c["level"] for c in group]
+    better = HIGHER_IS_BETTER[key[3]]
+    out.append({"task": key[0], "agent": key[1], "conditioned": key[2], "metric": key[3], "levels": levels,
+                "conditioned_means": [c["conditioned_mean"] for c in group],
+                "fixed_means": [c["fixed_mean"] for c in group],
+                "conditioned_monotone": is_monotone(levels, [c["conditioned_mean"] for c in group], better),
+                "fixed_monotone": is_monotone(levels, [c["fixed_mean"] for c in group], better)})
+  return out
+
+
+def conditioned_markdown(check, curves) -> str:
+  """The check as a table, then one line per curve."""
+  lines = ["| task | agent | conditioned | level | metric | fixed arm (seeds) | fixed mean [95% interval] | "
+           "conditioned mean (seeds) | verdict |", "|---|---|---|---|---|---|---|---|---|"]
+  for c in check:
+    lines.append(f"| {c['task']} | {c['agent']} | {c['conditioned']} | {c['level']:g} | {c['metric']} | "
+                 f"{c['fixed']} ({c['fixed_seeds']}) | {c['fixed_mean']:.2f} [{c['fixed_ci_low']:.2f}, "
+                 f"{c['fixed_ci_high']:.2f}] | {c['conditioned_mean']:.2f} ({c['conditioned_seeds']}) | "
+                 f"{c['verdict']} |")
+  lines.append("")
+  for c in curves:
+    fmt = lambda values: " / ".join(f"{v:.2f}" for v in values)
+    lines.append(f"- {c['task']}, {c['agent']}, {c['conditioned']}, {c['metric']} at levels "
+                 f"{' / '.join(f'{v:g}' for v in c['levels'])}: conditioned {fmt(c['conditioned_means'])} "
+                 f"(monotone: {c['conditioned_monotone']}), fixed {fmt(c['fixed_means'])} "
+                 f"(monotone: {c['fixed_monotone']})")
+  return "\n".join(lines) + ("\n\n(verdict: the conditioned mean over seeds against the 95% percentile bootstrap "
+                              "interval of the fixed arm's mean over its seeds; better = above it for a return, below "
+                              "it for risky events; monotone: a lower level never worse)\n")

@@ -84,3 +84,50 @@ def test_a_conditioned_run_gives_one_row_per_level(tmp_path):
   assert module.split_sampling("cvar:0.05..1") == ("cvar:0.05..1", "auto")
   assert module.split_sampling("cvar:0.05..1~uniform") == ("cvar:0.05..1", "uniform")
   assert module.level_spec("cvar:0.05..1~log", "0.1") == "cvar0.1" and module.is_range("cvar:0.05..1~log")
+
+
+def test_conditioned_levels_against_the_fixed_arms_by_hand():
+  module = load_module()
+  arm = "cvar:0.05..1~log"
+  assert module.fixed_arm(arm, 0.25, {"cvar0.25", "neutral"}) == "cvar0.25"
+  assert module.fixed_arm(arm, 1.0, {"cvar0.1", "neutral"}) == "neutral"     # CVaR at level 1 is the mean
+  assert module.fixed_arm(arm, 0.5, {"cvar0.1", "neutral"}) is None
+  assert module.fixed_arm("wang:-1..0", 0.0, {"neutral"}) is None          # only CVaR's level 1 is the mean
+  # Fixed cvar0.1 over 3 seeds: CVaR 250, 250, 250 (no spread: interval [250, 250]); events 1, 1, 1.
+  rows = [_row("pm", "d4pg", "cvar0.1", s, 290.0, 250.0, 1.0) for s in range(3)]
+  # Neutral over 3 seeds: CVaR 230, 230, 230; events 3, 3, 3.
+  rows += [_row("pm", "d4pg", "neutral", s, 295.0, 230.0, 3.0) for s in range(3)]
+  # The conditioned actor: at 0.1, CVaR (252 + 254) / 2 = 253 > 250: better; events (1 + 1) / 2 = 1: within.
+  rows += [_row("pm", "d4pg", f"{arm}@0.1", s, 291.0, 252.0 + 2 * s, 1.0) for s in range(2)]
+  # At 1 (against neutral): CVaR (226 + 228) / 2 = 227 < 230: worse; events 3.5 > 3: worse.
+  rows += [_row("pm", "d4pg", f"{arm}@1", s, 296.0, 226.0 + 2 * s, 3.5) for s in range(2)]
+  check = {(c["level"], c["metric"]): c for c in module.conditioned_vs_fixed(rows, num_resamples=1000)}
+  assert set(check) == {(lv, m) for lv in (0.1, 1.0) for m in module.COMPARED}
+  c = check[(0.1, "return_cvar_0.1")]
+  assert (c["fixed"], c["fixed_seeds"], c["conditioned_seeds"]) == ("cvar0.1", 3, 2)
+  assert (c["fixed_mean"], c["fixed_ci_low"], c["fixed_ci_high"], c["conditioned_mean"]) == (250.0, 250.0, 250.0,
+                                                                                              253.0)
+  assert (c["verdict"], c["ok"]) == ("better", True)
+  assert check[(0.1, "risk_events_per_episode")]["verdict"] == "within"
+  assert check[(1.0, "return_cvar_0.1")]["fixed"] == "neutral"
+  assert (check[(1.0, "return_cvar_0.1")]["verdict"], check[(1.0, "return_cvar_0.1")]["ok"]) == ("worse", False)
+  assert check[(1.0, "risk_events_per_episode")]["verdict"] == "worse"     # 3.5 events > 3: more is worse
+  # Fewer events than the fixed arm's interval is better: 0.5 < 1.
+  rows[6:8] = [_row("pm", "d4pg", f"{arm}@0.1", s, 291.0, 252.0 + 2 * s, 0.5) for s in range(2)]
+  check = {(c["level"], c["metric"]): c for c in module.conditioned_vs_fixed(rows, num_resamples=1000)}
+  assert check[(0.1, "risk_events_per_episode")]["verdict"] == "better"
+  # The curves: CVaR 253 at 0.1, 227 at 1 (falls with the level: monotone); fixed 250 then 230 (monotone). Events
+  # 0.5 then 3.5 (rise: monotone).
+  curves = {c["metric"]: c for c in module.level_curves(list(check.values()))}
+  assert curves["return_cvar_0.1"]["levels"] == [0.1, 1.0]
+  assert curves["return_cvar_0.1"]["conditioned_means"] == [253.0, 227.0]
+  assert curves["return_cvar_0.1"]["conditioned_monotone"] and curves["return_cvar_0.1"]["fixed_monotone"]
+  assert curves["risk_events_per_episode"]["conditioned_monotone"]
+  assert module.is_monotone([0.1, 0.25, 1.0], [260.0, 262.0, 240.0], True) is False   # rises 0.1 -> 0.25
+  assert module.is_monotone([1.0, 0.1], [3.0, 1.0], False) is True                    # sorted by level first
+  text = module.conditioned_markdown(list(check.values()), list(curves.values()))
+  assert "| 250.00 [250.00, 250.00] | 253.00 (2) | better |" in text and "monotone: True" in text
+  # Fewer than 3 fixed seeds: no verdict.
+  few = [r for r in rows if not (r["risk"] == "cvar0.1" and r["seed"] == 2)]
+  c = {(c["level"], c["metric"]): c for c in module.conditioned_vs_fixed(few, num_resamples=100)}
+  assert c[(0.1, "return_cvar_0.1")]["verdict"] == "too few seeds" and not c[(0.1, "return_cvar_0.1")]["ok"]
