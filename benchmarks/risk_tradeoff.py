@@ -14,7 +14,8 @@ recipe's defaults unless ``--sdpg_config`` / ``--d4pg_config`` say otherwise), t
   have, paired by seed) and its 95% bootstrap interval over seeds (:func:`paired_bootstrap`);
 - ``conditioned.csv`` / ``conditioned.md`` (with a risk range and fixed arms at its levels): each level of the
   conditioned actor against the fixed-level arm trained at it (``cvar0.25`` at 0.25; ``neutral`` at CVaR's level 1),
-  the fixed arm's 95% bootstrap interval over seeds, a verdict, and whether each curve is monotone in the level;
+  the fixed arm's 95% bootstrap interval over seeds, a verdict, whether each curve is monotone in the level, and the
+  conditioned run's training time over its seed's fixed-level runs (train.csv's ``episode_seconds``);
 - ``tradeoff.png``: mean against CVaR-0.1 of each run's evaluation returns, one marker per seed and risk, a panel
   per task and agent; ``learning_curves.png``: evaluation return during training, mean and range over seeds;
 - each run's ``config.json``, ``eval.csv``, ``learner.csv``, ``eval_report.json`` and ``evaluation/report.json``
@@ -49,7 +50,7 @@ from sdpg_control.experiments import sweep
 
 from tradeoff_stats import (collect, compare, comparison_markdown, conditioned_markdown,  # noqa: E402
                             conditioned_vs_fixed, is_range, level_curves, level_spec, per_task, read_csv,
-                            split_sampling)
+                            split_sampling, training_cost)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -73,7 +74,7 @@ flags.DEFINE_string("out", "benchmarks/results/risk_tradeoff", "Where the result
 flags.DEFINE_bool("train", True, "Train missing runs (False: only collect what is there).")
 
 METRICS = ["return_mean", "return_cvar_0.1", "return_min", "risk_events_per_episode", "episodes_with_risk_event",
-           "critic_predicted_cvar_0.1", "critic_pooled_cvar_0.1", "monte_carlo_discounted_cvar_0.1",
+           "train_seconds", "critic_predicted_cvar_0.1", "critic_pooled_cvar_0.1", "monte_carlo_discounted_cvar_0.1",
            "monte_carlo_bootstrapped_cvar_0.1"]
 
 
@@ -240,7 +241,7 @@ def main(argv):
     rows.extend(collect(task, agent, risk_spec, seed, workdir))
     target = os.path.join(FLAGS.out, "runs", run_name(task, agent, risk_spec, seed))
     os.makedirs(os.path.join(target, "evaluation"), exist_ok=True)
-    for name in ["config.json", "eval.csv", "learner.csv", "eval_report.json",
+    for name in ["config.json", "train.csv", "eval.csv", "learner.csv", "eval_report.json",
                  os.path.join("evaluation", "report.json")] + ([os.path.join("evaluation", "risk_levels.csv")]
                                                                if is_range(risk_spec) else []):
       if os.path.exists(os.path.join(workdir, name)):   # learner.csv only once a row was due
@@ -259,7 +260,8 @@ def main(argv):
   check = conditioned_vs_fixed(rows, num_resamples=FLAGS.bootstrap)
   if check:   # issue 17: each conditioned level against the fixed-level arm trained at it
     sweep.write_csv(os.path.join(FLAGS.out, "conditioned.csv"), check)
-    sweep.atomic_write(os.path.join(FLAGS.out, "conditioned.md"), conditioned_markdown(check, level_curves(check)))
+    sweep.atomic_write(os.path.join(FLAGS.out, "conditioned.md"), conditioned_markdown(check, level_curves(check),
+                                                                                   training_cost(rows)))
   plot(rows, FLAGS.out)
   import jax
   sweep.atomic_write(os.path.join(FLAGS.out, "settings.json"), json.dumps(

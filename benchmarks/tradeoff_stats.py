@@ -88,8 +88,18 @@ def compare(rows, baseline: str = "neutral", metrics=COMPARED, num_resamples: in
   return out
 
 
+def train_seconds(workdir) -> float:
+  """The run's training time in seconds: train.csv's ``episode_seconds`` summed (acting, environment and updates of
+  every training episode; evaluations and checkpoints left out); nan without a train.csv."""
+  path = os.path.join(workdir, "train.csv")
+  if not os.path.exists(path):
+    return float("nan")
+  return float(sum(float(r["episode_seconds"]) for r in read_csv(path)))
+
+
 def collect(task, agent, risk_spec, seed, workdir):
   """The run's rows: one for a fixed level, one per ``--levels`` value (``<range>@<level>``) for a risk range."""
+  seconds = train_seconds(workdir)
   with open(os.path.join(workdir, "evaluation", "report.json")) as f:
     report = json.load(f)
   if is_range(risk_spec):
@@ -102,7 +112,7 @@ def collect(task, agent, risk_spec, seed, workdir):
                    "env_steps": sweep.finished_steps(workdir), "episodes": report["num_episodes"],
                    "return_mean": float(r["return_mean"]), "return_cvar_0.1": float(r["return_cvar_0.1"]),
                    "return_min": nan, "risk_events_per_episode": float(r["risk_events_per_episode"]),
-                   "episodes_with_risk_event": nan,
+                   "episodes_with_risk_event": nan, "train_seconds": seconds,
                    "critic_predicted_cvar_0.1": float(r["predicted_risk"]) if at_cvar_01 else nan,
                    "critic_pooled_cvar_0.1": float(r.get("predicted_pooled_risk") or nan) if at_cvar_01 else nan,
                    "monte_carlo_discounted_cvar_0.1": float(r["monte_carlo_risk"]) if at_cvar_01 else nan,
@@ -115,7 +125,7 @@ def collect(task, agent, risk_spec, seed, workdir):
           "return_mean": stats["mean"]["value"], "return_cvar_0.1": stats["cvar_0.1"]["value"],
           "return_min": stats["min"]["value"],
           "risk_events_per_episode": events.get("per_episode_mean", float("nan")),
-          "episodes_with_risk_event": events.get("episodes_with_any", float("nan")),
+          "episodes_with_risk_event": events.get("episodes_with_any", float("nan")), "train_seconds": seconds,
           # The critic's view at the initial states, against the Monte-Carlo discounted returns from them: summed up
           # to the time limit, and with the critic's value of the rest added (nan in reports from before 2026-12-18).
           "critic_predicted_cvar_0.1": report["critic"]["predicted_cvar0.1"],
@@ -214,8 +224,28 @@ def level_curves(check):
   return out
 
 
-def conditioned_markdown(check, curves) -> str:
-  """The check as a table, then one line per curve."""
+def training_cost(rows):
+  """Issue 17's cost target, per (task, agent, conditioned arm): for each seed, the conditioned run's training
+  seconds over the mean of that seed's fixed-level runs (run side by side in the same sweep, so under the same load);
+  the median and range of that ratio over seeds."""
+  out = []
+  for task, agent, label in sorted({(r["task"], r["agent"], r["risk"].rpartition("@")[0]) for r in rows
+                                    if "@" in r["risk"]}):
+    ratios = []
+    for seed in sorted({r["seed"] for r in rows}):
+      mine = [r for r in rows if (r["task"], r["agent"], r["seed"]) == (task, agent, seed)]
+      cond = [r["train_seconds"] for r in mine if r["risk"].rpartition("@")[0] == label]
+      fixed = [r["train_seconds"] for r in mine if "@" not in r["risk"]]
+      if cond and fixed and np.isfinite(cond[0]) and np.all(np.isfinite(fixed)):
+        ratios.append(cond[0] / float(np.mean(fixed)))
+    if ratios:
+      out.append({"task": task, "agent": agent, "conditioned": label, "seeds": len(ratios),
+                  "median": float(np.median(ratios)), "low": float(min(ratios)), "high": float(max(ratios))})
+  return out
+
+
+def conditioned_markdown(check, curves, cost=()) -> str:
+  """The check as a table, one line per curve, and one per training cost (:func:`training_cost`)."""
   lines = ["| task | agent | conditioned | level | metric | fixed arm (seeds) | fixed mean [95% interval] | "
            "conditioned mean (seeds) | verdict |", "|---|---|---|---|---|---|---|---|---|"]
   for c in check:
@@ -230,6 +260,9 @@ def conditioned_markdown(check, curves) -> str:
                  f"{' / '.join(f'{v:g}' for v in c['levels'])}: conditioned {fmt(c['conditioned_means'])} "
                  f"(monotone: {c['conditioned_monotone']}), fixed {fmt(c['fixed_means'])} "
                  f"(monotone: {c['fixed_monotone']})")
+  for c in cost:
+    lines.append(f"- training time, {c['task']}, {c['agent']}, {c['conditioned']} over the same seed's fixed-level "
+                 f"runs: {c['median']:.2f}x median ({c['low']:.2f}-{c['high']:.2f}, {c['seeds']} seeds)")
   return "\n".join(lines) + ("\n\n(verdict: the conditioned mean over seeds against the 95% percentile bootstrap "
                               "interval of the fixed arm's mean over its seeds; better = above it for a return, below "
                               "it for risky events; monotone: a lower level never worse)\n")

@@ -131,3 +131,23 @@ def test_conditioned_levels_against_the_fixed_arms_by_hand():
   few = [r for r in rows if not (r["risk"] == "cvar0.1" and r["seed"] == 2)]
   c = {(c["level"], c["metric"]): c for c in module.conditioned_vs_fixed(few, num_resamples=100)}
   assert c[(0.1, "return_cvar_0.1")]["verdict"] == "too few seeds" and not c[(0.1, "return_cvar_0.1")]["ok"]
+
+
+def test_training_cost_is_the_conditioned_time_over_its_seeds_fixed_runs(tmp_path):
+  module = load_module()
+  # train.csv's episode_seconds summed: 10 + 12.5 = 22.5; without a train.csv, nan.
+  (tmp_path / "train.csv").write_text("env_steps,episode_seconds\n1000,10.0\n2000,12.5\n")
+  assert module.train_seconds(str(tmp_path)) == 22.5
+  assert np.isnan(module.train_seconds(str(tmp_path / "missing")))
+  arm = "cvar:0.05..1~log"
+  rows = []
+  for seed, (fixed_a, fixed_b, cond) in enumerate([(100.0, 120.0, 121.0), (200.0, 200.0, 260.0)]):
+    rows += [dict(_row("pm", "d4pg", "neutral", seed, 0, 0, 0), train_seconds=fixed_a),
+             dict(_row("pm", "d4pg", "cvar0.1", seed, 0, 0, 0), train_seconds=fixed_b)]
+    # one row per evaluated level, all with the run's time
+    rows += [dict(_row("pm", "d4pg", f"{arm}@{lv}", seed, 0, 0, 0), train_seconds=cond) for lv in (0.1, 1)]
+  # Seed 0: 121 / ((100 + 120) / 2) = 1.1; seed 1: 260 / 200 = 1.3; median (1.1 + 1.3) / 2 = 1.2.
+  (cost,) = module.training_cost(rows)
+  assert (cost["conditioned"], cost["seeds"]) == (arm, 2)
+  assert (cost["median"], cost["low"], cost["high"]) == pytest.approx((1.2, 1.1, 1.3))
+  assert "1.20x median (1.10-1.30, 2 seeds)" in module.conditioned_markdown([], [], [cost])
