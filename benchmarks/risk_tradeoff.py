@@ -16,6 +16,7 @@ recipe's defaults unless ``--sdpg_config`` / ``--d4pg_config`` say otherwise), t
   conditioned actor against the fixed-level arm trained at it (``cvar0.25`` at 0.25; ``neutral`` at CVaR's level 1),
   the fixed arm's 95% bootstrap interval over seeds, a verdict, whether each curve is monotone in the level, and the
   conditioned run's training time over its seed's fixed-level runs (train.csv's ``episode_seconds``);
+  ``conditioned.png``: the trade-off curve, CVaR-0.1 and risky events against the level, the fixed arms beside it;
 - ``tradeoff.png``: mean against CVaR-0.1 of each run's evaluation returns, one marker per seed and risk, a panel
   per task and agent; ``learning_curves.png``: evaluation return during training, mean and range over seeds;
 - each run's ``config.json``, ``eval.csv``, ``learner.csv``, ``eval_report.json`` and ``evaluation/report.json``
@@ -201,6 +202,43 @@ def plot(rows, out):
   plt.close(fig)
 
 
+def plot_conditioned(rows, check, out):
+  """conditioned.png: per task x agent x conditioned arm, CVaR-0.1 and risky events per episode against the level:
+  each seed's conditioned actor (dots) and their mean (line), and each fixed-level arm's mean over seeds with its 95%
+  bootstrap interval (error bars, from :func:`conditioned_vs_fixed`)."""
+  import matplotlib
+  matplotlib.use("Agg")
+  import matplotlib.pyplot as plt
+  keys = sorted({(c["task"], c["agent"], c["conditioned"]) for c in check})
+  metrics = [("return_cvar_0.1", "CVaR-0.1 of return"), ("risk_events_per_episode", "risky events / episode")]
+  fig, axes = plt.subplots(len(keys), 2, figsize=(9, 3.4 * len(keys)), squeeze=False)
+  for i, (task, agent, arm) in enumerate(keys):
+    mine = [r for r in rows if (r["task"], r["agent"]) == (task, agent) and r["risk"].rpartition("@")[0] == arm]
+    levels = sorted({float(r["risk"].rpartition("@")[2]) for r in mine})
+    for j, (metric, label) in enumerate(metrics):
+      ax = axes[i, j]
+      for r in mine:
+        ax.scatter(float(r["risk"].rpartition("@")[2]), r[metric], color="C0", s=12, alpha=0.5)
+      means = [np.mean([r[metric] for r in mine if float(r["risk"].rpartition("@")[2]) == lv]) for lv in levels]
+      ax.plot(levels, means, color="C0", marker="o", label=f"conditioned {arm} (dots: seeds)")
+      fixed = sorted((c for c in check if (c["task"], c["agent"], c["conditioned"], c["metric"]) ==
+                      (task, agent, arm, metric)), key=lambda c: c["level"])
+      if fixed:
+        lv = np.array([c["level"] for c in fixed])
+        mean = np.array([c["fixed_mean"] for c in fixed])
+        err = np.array([mean - [c["fixed_ci_low"] for c in fixed], [c["fixed_ci_high"] for c in fixed] - mean])
+        ax.errorbar(lv * 1.04, mean, yerr=err, color="C3", fmt="s", capsize=3,
+                    label="fixed-level arms (" + ", ".join(c["fixed"] for c in fixed) + "), 95% interval")
+      ax.set_xscale("log")
+      ax.set_xlabel("risk level (CVaR's alpha)")
+      ax.set_ylabel(label)
+      ax.set_title(f"{task}, {agent}", fontsize=9)
+      ax.legend(fontsize=7)
+  fig.tight_layout()
+  fig.savefig(os.path.join(out, "conditioned.png"), dpi=100)
+  plt.close(fig)
+
+
 def main(argv):
   del argv
   try:
@@ -262,6 +300,7 @@ def main(argv):
     sweep.write_csv(os.path.join(FLAGS.out, "conditioned.csv"), check)
     sweep.atomic_write(os.path.join(FLAGS.out, "conditioned.md"), conditioned_markdown(check, level_curves(check),
                                                                                    training_cost(rows)))
+    plot_conditioned(rows, check, FLAGS.out)
   plot(rows, FLAGS.out)
   import jax
   sweep.atomic_write(os.path.join(FLAGS.out, "settings.json"), json.dumps(

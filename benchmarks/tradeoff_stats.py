@@ -207,11 +207,13 @@ def is_monotone(levels, values, higher_is_better: bool) -> bool:
   return bool(np.all(steps <= 0.0) if higher_is_better else np.all(steps >= 0.0))
 
 
-def level_curves(check):
+def level_curves(check, metrics=("return_cvar_0.1", "risk_events_per_episode")):
   """Per (task, agent, conditioned arm, metric) of :func:`conditioned_vs_fixed`'s rows: the levels, the
-  conditioned and the fixed means along them, and whether each curve is monotone (:func:`is_monotone`)."""
+  conditioned and the fixed means along them, and whether each curve is monotone (:func:`is_monotone`). Only the
+  tail's metrics by default: the mean return is expected to rise with the level, not to fall."""
   out = []
-  for key in sorted({(c["task"], c["agent"], c["conditioned"], c["metric"]) for c in check}):
+  for key in sorted({(c["task"], c["agent"], c["conditioned"], c["metric"]) for c in check
+                     if c["metric"] in metrics}):
     group = sorted((c for c in check if (c["task"], c["agent"], c["conditioned"], c["metric"]) == key),
                    key=lambda c: c["level"])
     levels = [c["level"] for c in group]
