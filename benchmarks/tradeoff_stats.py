@@ -228,8 +228,8 @@ def level_curves(check, metrics=("return_cvar_0.1", "risk_events_per_episode")):
 
 def training_cost(rows):
   """Issue 17's cost target, per (task, agent, conditioned arm): for each seed, the conditioned run's training
-  seconds over the mean of that seed's fixed-level runs (run side by side in the same sweep, so under the same load);
-  the median and range of that ratio over seeds."""
+  seconds over the mean of that seed's fixed-level runs that have a train.csv (run in the same sweep, two at a time,
+  so under the same load); the median and range of that ratio over seeds."""
   out = []
   for task, agent, label in sorted({(r["task"], r["agent"], r["risk"].rpartition("@")[0]) for r in rows
                                     if "@" in r["risk"]}):
@@ -237,8 +237,8 @@ def training_cost(rows):
     for seed in sorted({r["seed"] for r in rows}):
       mine = [r for r in rows if (r["task"], r["agent"], r["seed"]) == (task, agent, seed)]
       cond = [r["train_seconds"] for r in mine if r["risk"].rpartition("@")[0] == label]
-      fixed = [r["train_seconds"] for r in mine if "@" not in r["risk"]]
-      if cond and fixed and np.isfinite(cond[0]) and np.all(np.isfinite(fixed)):
+      fixed = [r["train_seconds"] for r in mine if "@" not in r["risk"] and np.isfinite(r["train_seconds"])]
+      if cond and fixed and np.isfinite(cond[0]):
         ratios.append(cond[0] / float(np.mean(fixed)))
     if ratios:
       out.append({"task": task, "agent": agent, "conditioned": label, "seeds": len(ratios),

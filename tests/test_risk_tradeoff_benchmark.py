@@ -141,13 +141,18 @@ def test_training_cost_is_the_conditioned_time_over_its_seeds_fixed_runs(tmp_pat
   assert np.isnan(module.train_seconds(str(tmp_path / "missing")))
   arm = "cvar:0.05..1~log"
   rows = []
-  for seed, (fixed_a, fixed_b, cond) in enumerate([(100.0, 120.0, 121.0), (200.0, 200.0, 260.0)]):
+  for seed, (fixed_a, fixed_b, cond) in enumerate([(100.0, 120.0, 121.0), (150.0, 250.0, 260.0)]):
     rows += [dict(_row("pm", "d4pg", "neutral", seed, 0, 0, 0), train_seconds=fixed_a),
              dict(_row("pm", "d4pg", "cvar0.1", seed, 0, 0, 0), train_seconds=fixed_b)]
     # one row per evaluated level, all with the run's time
     rows += [dict(_row("pm", "d4pg", f"{arm}@{lv}", seed, 0, 0, 0), train_seconds=cond) for lv in (0.1, 1)]
-  # Seed 0: 121 / ((100 + 120) / 2) = 1.1; seed 1: 260 / 200 = 1.3; median (1.1 + 1.3) / 2 = 1.2.
+  # Seed 0: 121 / ((100 + 120) / 2) = 1.1; seed 1: 260 / ((150 + 250) / 2) = 1.3; median (1.1 + 1.3) / 2 = 1.2.
   (cost,) = module.training_cost(rows)
   assert (cost["conditioned"], cost["seeds"]) == (arm, 2)
   assert (cost["median"], cost["low"], cost["high"]) == pytest.approx((1.2, 1.1, 1.3))
   assert "1.20x median (1.10-1.30, 2 seeds)" in module.conditioned_markdown([], [], [cost])
+  # A fixed run without a train.csv (nan) is left out: seed 1's ratio becomes 260 / 250 = 1.04 (its cvar0.1 alone).
+  rows[4]["train_seconds"] = float("nan")
+  assert (module.training_cost(rows)[0]["low"], module.training_cost(rows)[0]["high"]) == pytest.approx((1.04, 1.1))
+  rows[5]["train_seconds"] = float("nan")   # no fixed time at all for seed 1: only seed 0 counts
+  assert (module.training_cost(rows)[0]["seeds"], module.training_cost(rows)[0]["median"]) == (1, pytest.approx(1.1))
