@@ -183,6 +183,7 @@ def conditioned_vs_fixed(rows, metrics=COMPARED, num_resamples: int = 10000):
     if not cond or not base:
       continue
     for metric in metrics:
+      # the same percentile bootstrap of a mean over seeds, here of the fixed arm's values (nothing to pair)
       fixed_mean, low, high = paired_bootstrap([r[metric] for r in base], num_resamples)
       value = float(np.mean([r[metric] for r in cond]))
       above, below = value > high, value < low
