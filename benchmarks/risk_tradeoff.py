@@ -51,7 +51,7 @@ from sdpg_control.experiments import sweep
 
 from tradeoff_stats import (collect, compare, comparison_markdown, conditioned_markdown,  # noqa: E402
                             conditioned_vs_fixed, is_range, level_curves, level_spec, per_task, read_csv,
-                            split_sampling, training_cost)
+                            split_level, split_sampling, training_cost)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -213,13 +213,14 @@ def plot_conditioned(rows, check, out):
   metrics = [("return_cvar_0.1", "CVaR-0.1 of return"), ("risk_events_per_episode", "risky events / episode")]
   fig, axes = plt.subplots(len(keys), 2, figsize=(9, 3.4 * len(keys)), squeeze=False)
   for i, (task, agent, arm) in enumerate(keys):
-    mine = [r for r in rows if (r["task"], r["agent"]) == (task, agent) and r["risk"].rpartition("@")[0] == arm]
-    levels = sorted({float(r["risk"].rpartition("@")[2]) for r in mine})
+    mine = [(split_level(r["risk"])[1], r) for r in rows
+            if (r["task"], r["agent"]) == (task, agent) and split_level(r["risk"])[0] == arm]
+    levels = sorted({lv for lv, _ in mine})
     for j, (metric, label) in enumerate(metrics):
       ax = axes[i, j]
-      for r in mine:
-        ax.scatter(float(r["risk"].rpartition("@")[2]), r[metric], color="C0", s=12, alpha=0.5)
-      means = [np.mean([r[metric] for r in mine if float(r["risk"].rpartition("@")[2]) == lv]) for lv in levels]
+      for lv, r in mine:
+        ax.scatter(lv, r[metric], color="C0", s=12, alpha=0.5)
+      means = [np.mean([r[metric] for lv, r in mine if lv == level]) for level in levels]
       ax.plot(levels, means, color="C0", marker="o", label=f"conditioned {arm} (dots: seeds)")
       fixed = sorted((c for c in check if (c["task"], c["agent"], c["conditioned"], c["metric"]) ==
                       (task, agent, arm, metric)), key=lambda c: c["level"])

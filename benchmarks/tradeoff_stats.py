@@ -42,6 +42,13 @@ def split_sampling(risk_spec: str):
   return spec, sampling or "auto"
 
 
+def split_level(label: str):
+  """A row's risk ``cvar:0.05..1~log@0.25`` -> (``cvar:0.05..1~log``, 0.25), the conditioned arm and its level;
+  a fixed arm's ``cvar0.1`` -> (``cvar0.1``, None)."""
+  arm, at, level = label.rpartition("@")
+  return (arm, float(level)) if at else (label, None)
+
+
 def level_spec(risk_spec: str, level: str) -> str:
   """``cvar:0.05..1`` at level ``0.1`` -> ``cvar0.1`` (the fixed measure the conditioned actor then maximises)."""
   return f"{risk_spec.split(':', 1)[0]}{level}"
@@ -174,8 +181,8 @@ def conditioned_vs_fixed(rows, metrics=COMPARED, num_resamples: int = 10000):
   risks = {r["risk"] for r in rows}
   out = []
   for task, agent, label in sorted({(r["task"], r["agent"], r["risk"]) for r in rows if "@" in r["risk"]}):
-    range_arm, _, level = label.rpartition("@")
-    fixed = fixed_arm(range_arm, float(level), risks)
+    range_arm, level = split_level(label)
+    fixed = fixed_arm(range_arm, level, risks)
     if fixed is None:
       continue
     cond = [r for r in rows if (r["task"], r["agent"], r["risk"]) == (task, agent, label)]
@@ -193,7 +200,7 @@ def conditioned_vs_fixed(rows, metrics=COMPARED, num_resamples: int = 10000):
         verdict = "within"
       else:
         verdict = "better" if above == HIGHER_IS_BETTER[metric] else "worse"
-      out.append({"task": task, "agent": agent, "conditioned": range_arm, "level": float(level), "metric": metric,
+      out.append({"task": task, "agent": agent, "conditioned": range_arm, "level": level, "metric": metric,
                   "fixed": fixed, "fixed_seeds": len(base), "conditioned_seeds": len(cond),
                   "fixed_mean": fixed_mean, "fixed_ci_low": low, "fixed_ci_high": high, "conditioned_mean": value,
                   "verdict": verdict, "ok": verdict in ("within", "better")})
@@ -232,12 +239,12 @@ def training_cost(rows):
   seconds over the mean of that seed's fixed-level runs that have a train.csv (run in the same sweep, two at a time,
   so under the same load); the median and range of that ratio over seeds."""
   out = []
-  for task, agent, label in sorted({(r["task"], r["agent"], r["risk"].rpartition("@")[0]) for r in rows
+  for task, agent, label in sorted({(r["task"], r["agent"], split_level(r["risk"])[0]) for r in rows
                                     if "@" in r["risk"]}):
     ratios = []
     for seed in sorted({r["seed"] for r in rows}):
       mine = [r for r in rows if (r["task"], r["agent"], r["seed"]) == (task, agent, seed)]
-      cond = [r["train_seconds"] for r in mine if r["risk"].rpartition("@")[0] == label]
+      cond = [r["train_seconds"] for r in mine if split_level(r["risk"])[0] == label]
       fixed = [r["train_seconds"] for r in mine if "@" not in r["risk"] and np.isfinite(r["train_seconds"])]
       if cond and fixed and np.isfinite(cond[0]):
         ratios.append(cond[0] / float(np.mean(fixed)))

@@ -156,3 +156,9 @@ def test_training_cost_is_the_conditioned_time_over_its_seeds_fixed_runs(tmp_pat
   assert (module.training_cost(rows)[0]["low"], module.training_cost(rows)[0]["high"]) == pytest.approx((1.04, 1.1))
   rows[5]["train_seconds"] = float("nan")   # no fixed time at all for seed 1: only seed 0 counts
   assert (module.training_cost(rows)[0]["seeds"], module.training_cost(rows)[0]["median"]) == (1, pytest.approx(1.1))
+
+
+def test_split_level():
+  module = load_module()
+  assert module.split_level("cvar:0.05..1~log@0.25") == ("cvar:0.05..1~log", 0.25)
+  assert module.split_level("cvar0.1") == ("cvar0.1", None)
