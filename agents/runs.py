@@ -2,7 +2,7 @@
 checkpoint. ``launch/evaluate.py`` and the benchmarks that replay a trained policy share it.
 
   saved, agent_config, builder = runs.read(workdir)
-  learner, path = runs.restore(workdir, builder, spec, risk.parse(saved["risk"]))
+  learner, path = runs.restore(workdir, builder, spec, runs.measure(saved))
   policy_params = learner.get_variables(["policy"])[0]
 
 Every problem with the folder (no run, an unreadable description, no or a corrupt checkpoint) is a ``RunFolderError``
@@ -12,8 +12,9 @@ import json
 import os
 from typing import Optional, Tuple
 
+import risk
 from agents import AGENTS, make_builder
-from sdpg_control import checkpointing, specs
+from sdpg_control import checkpointing, conditioning, specs
 from sdpg_control.experiments import config as experiment_config
 from sdpg_control.experiments.run_experiment import restore_learner
 
@@ -40,6 +41,12 @@ def read(workdir: str) -> Tuple[dict, object, object]:
   except (TypeError, ValueError) as e:
     raise RunFolderError(f"{path}: agent config: {e}") from None
   return saved, agent_config, make_builder(saved["agent"], agent_config)
+
+
+def measure(saved: dict):
+  """The risk measure a run (its upgraded description, :func:`read`) trained with: a fixed measure, or a range that
+  carries the scale its level was fed on (``conditioning.EncodedRange``)."""
+  return conditioning.encoded(risk.parse(saved["risk"]), saved["experiment"]["level_feature"])
 
 
 def restore(workdir: str, builder, spec: specs.EnvironmentSpec, measure,

@@ -20,12 +20,11 @@ FixedLevelRun = ProbeRun
 def open_run(workdir: str, seed: int) -> ProbeRun:
   """A fixed-level or conditioned run. Raises ValueError, ``agents.runs.RunFolderError`` or ``UnknownTaskError`` with
   a message naming the problem (no run, no checkpoint); the scripts print it and exit 2."""
-  import risk
   from agents import runs
   from sdpg_control import conditioning, envs, specs
 
   saved, agent_config, builder = runs.read(workdir or "")
-  measure = risk.parse(saved["risk"])
+  measure = runs.measure(saved)
   task = saved["experiment"]["task"]
   env = envs.make_environment(task, seed)
   spec = specs.make_environment_spec(

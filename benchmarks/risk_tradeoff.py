@@ -25,7 +25,8 @@ recipe's defaults unless ``--sdpg_config`` / ``--d4pg_config`` say otherwise), t
 A risk range among ``--risks`` (issue 17: one actor conditioned on the level, e.g. ``cvar:0.05..1``) is evaluated at
 each of ``--levels`` (``evaluate.py --risk_levels``, the same 100 episodes per level) and gives one row per level,
 named ``<range>@<level>``, compared with the neutral arm like any other; ``cvar:0.05..1~log`` and ``~uniform`` train
-the range with that level sampling (``launch/run.py --level_sampling``; without ``~``, run.py's default ``auto``).
+the range with that level sampling (``launch/run.py --level_sampling``; without ``~``, run.py's default ``auto``),
+``~logfeature`` feeds the level on the log scale (``--level_feature=log``); options combine, ``cvar:0.05..1~log~logfeature``.
 Issue 17's comparison:
 
   python benchmarks/risk_tradeoff.py --risks=neutral,cvar0.1,cvar0.25,cvar:0.05..1 --levels=0.1,0.25,1
@@ -51,7 +52,7 @@ from sdpg_control.experiments import sweep
 
 from tradeoff_stats import (collect, compare, comparison_markdown, conditioned_markdown,  # noqa: E402
                             conditioned_vs_fixed, is_range, level_curves, level_spec, per_task, read_csv,
-                            split_level, split_sampling, training_cost)
+                            split_arm, split_level, training_cost)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -96,11 +97,11 @@ def train_and_evaluate(task, agent, risk_spec, seed, num_steps, runs, log):
       if sweep.discard_unresumable(workdir):
         log(f"{name} died before its first checkpoint: starting it over")
       overrides = FLAGS.sdpg_config if agent == "sdpg" else FLAGS.d4pg_config
-      spec, sampling = split_sampling(risk_spec)
+      spec, arm_flags = split_arm(risk_spec)
       command += [f"--task={task}", f"--risk={spec}", f"--seed={seed}", f"--agent={agent}",
                   f"--eval_every={FLAGS.eval_every}", "--eval_episodes=10", "--checkpoint_every=10000"]
       command += [f"--config={overrides}"] if overrides else []
-      command += [f"--level_sampling={sampling}"] if sampling != "auto" else []
+      command += [f"--{name}={value}" for name, value in arm_flags.items()]
     log(" ".join(command))
     with open(os.path.join(runs, name + ".log"), "a") as out:
       subprocess.run(command, check=True, stdout=out, stderr=subprocess.STDOUT)
@@ -245,6 +246,8 @@ def main(argv):
   try:
     steps = [int(s) for s in per_task(FLAGS.num_steps, FLAGS.tasks, "--num_steps")]
     folders = per_task(FLAGS.runs, FLAGS.tasks, "--runs")
+    for risk_spec in FLAGS.risks:
+      split_arm(risk_spec)
   except ValueError as e:
     raise app.UsageError(str(e))
   unknown = sorted(set(FLAGS.agents) - {"sdpg", "d4pg"})

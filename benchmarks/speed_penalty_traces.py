@@ -75,7 +75,7 @@ def main(argv):
     saved, agent_config, builder = runs.read(FLAGS.workdir or "")
     env = envs.make_environment(FLAGS.task, FLAGS.seed)
     spec = specs.make_environment_spec(env)
-    learner, path = runs.restore(FLAGS.workdir, builder, spec, risk.parse(saved["risk"]))
+    learner, path = runs.restore(FLAGS.workdir, builder, spec, runs.measure(saved))
   except (ValueError, envs.UnknownTaskError) as e:
     print(f"error: {e}", file=sys.stderr)
     sys.exit(2)

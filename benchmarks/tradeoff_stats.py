@@ -34,12 +34,32 @@ def per_task(values, tasks, name: str):
   return values
 
 
+ARM_OPTIONS = {"log": ("level_sampling", "log"), "uniform": ("level_sampling", "uniform"),
+               "logfeature": ("level_feature", "log")}
+"""What a ``~`` option of an arm name passes to launch/run.py."""
+
+
+def split_arm(risk_spec: str):
+  """An arm ``cvar:0.05..1~log~logfeature`` -> (``cvar:0.05..1``, ``{"level_sampling": "log", "level_feature":
+  "log"}``): launch/run.py's --risk and the flags its ``~`` options set (:data:`ARM_OPTIONS`; an arm without one
+  takes run.py's default). ValueError names an unknown option."""
+  spec, *options = risk_spec.split("~")
+  flags = {}
+  for option in options:
+    if option not in ARM_OPTIONS:
+      raise ValueError(f"arm {risk_spec!r}: unknown option ~{option}; allowed: "
+                       f"{', '.join('~' + o for o in ARM_OPTIONS)}")
+    name, value = ARM_OPTIONS[option]
+    flags[name] = value
+  return spec, flags
+
+
 def split_sampling(risk_spec: str):
   """An arm ``cvar:0.05..1~log`` -> (``cvar:0.05..1``, ``log``): launch/run.py's --risk and --level_sampling (an arm
-  without ``~`` takes run.py's default, ``auto``; its run folders from before 2026-12-18 drew uniformly and resume
-  so)."""
-  spec, _, sampling = risk_spec.partition("~")
-  return spec, sampling or "auto"
+  without ``~log`` / ``~uniform`` takes run.py's default, ``auto``; its run folders from before 2026-12-18 drew
+  uniformly and resume so)."""
+  spec, flags = split_arm(risk_spec)
+  return spec, flags.get("level_sampling", "auto")
 
 
 def split_level(label: str):

@@ -63,7 +63,7 @@ def main(argv):
     extra = risk.parse(FLAGS.risk) if FLAGS.risk else None
   except ValueError as e:
     fail(str(e))
-  train_measure = risk.parse(saved["risk"])
+  train_measure = runs.measure(saved)
   conditioned = isinstance(train_measure, risk.RiskRange)
   try:
     level, extra, levels = conditioning.evaluation_levels(train_measure, extra, FLAGS.risk_levels or ())

@@ -28,6 +28,9 @@ flags.DEFINE_string("risk", "neutral", "Risk measure of the actor objective: neu
 flags.DEFINE_enum("level_sampling", "auto", ["auto", "uniform", "log"], "With a risk range: how training draws the "
                   "actor's levels: uniform on the range, log (log-uniform: as much weight on 0.05-0.1 as on 0.5-1; "
                   "the range must lie above 0), or auto: log for a range above 0 (cvar:0.05..1), else uniform.")
+flags.DEFINE_enum("level_feature", "linear", ["linear", "log"], "With a risk range: the scale the level is fed to "
+                  "the networks on, linear (2 (level - low) / (high - low) - 1) or log (the same on log levels; the "
+                  "range must lie above 0). Saved with the run; evaluate.py reads it back.")
 flags.DEFINE_integer("seed", 0, "Random seed (environments, networks, replay, exploration, noise).")
 flags.DEFINE_enum("preset", "control", ["control", "paper"], "Named defaults of the agent and the experiment: "
                   "control (the Control Suite recipe: agents/*/README.md) or paper (the SDPG paper's settings). "
@@ -141,7 +144,8 @@ def resolve():
         min_replay_size=flag("min_replay_size"), checkpoint_every=flag("checkpoint_every"),
         keep_checkpoints=flag("keep_checkpoints"), learner_log_every=flag("learner_log_every"),
         action_repeat=action_repeat, time_limit=flag("time_limit"), updates_per_call=flag("updates_per_call"),
-        update_period=flag("update_period"), level_sampling=flag("level_sampling"))
+        update_period=flag("update_period"), level_sampling=flag("level_sampling"),
+        level_feature=flag("level_feature"))
   except ValueError as e:
     fail(str(e))
   if isinstance(measure, risk.RiskRange):
@@ -149,9 +153,14 @@ def resolve():
       conditioning.check_sampling(measure, experiment.level_sampling)
     except ValueError as e:
       fail(f"--level_sampling={experiment.level_sampling}: {e}")
-  elif experiment.level_sampling == "log":
-    fail(f"--level_sampling={experiment.level_sampling} applies to a risk range (e.g. --risk=cvar:0.05..1); "
-         f"--risk={measure} is a fixed measure")
+    try:
+      conditioning.check_feature_scale(measure, experiment.level_feature)
+    except ValueError as e:
+      fail(f"--level_feature={experiment.level_feature}: {e}")
+  else:
+    for name in ("level_sampling", "level_feature"):
+      if getattr(experiment, name) == "log":
+        fail(f"--{name}=log applies to a risk range (e.g. --risk=cvar:0.05..1); --risk={measure} is a fixed measure")
   seed = experiment.seed
   workdir = FLAGS.workdir or os.path.join(
       "runs", f"{agent}_{task}_{measure}_seed{seed}_{time.strftime('%Y%m%d-%H%M%S')}")

@@ -1,7 +1,10 @@
 """An actor (and critic) conditioned on the risk level: pi(a | o, level) for every level of a ``risk.RiskRange``.
 
-The level enters the networks as one more observation component, its *feature* ``2 (level - low) / (high - low) - 1``
-in [-1, 1]:
+The level enters the networks as one more observation component, its *feature* in [-1, 1]: ``2 u - 1`` with ``u`` the
+level's place on the range, ``(level - low) / (high - low)`` (``feature_scale="linear"``, the default) or
+``log(level / low) / log(high / low)`` (``"log"``, for a range above 0: cvar 0.1 and 0.25 lie 0.16 apart on
+cvar:0.05..1 linearly, 0.61 apart on the log scale). :func:`encoded` attaches the scale to the range
+(:class:`EncodedRange`), so every function below reads it from the measure it is given:
 
 - acting: :class:`LevelObservation` appends the feature to every observation of an environment; a training
   environment draws a new level from the range at every reset, an evaluation one holds a fixed level;
@@ -9,6 +12,7 @@ in [-1, 1]:
   ``o_t``): the level changes what the policy does, never the dynamics, so a transition is valid data
   at every level, and the critic, which sees the level too, learns the return distribution of the policy at that
   level;
+- deployment: :func:`level_policy` turns an agent's policy into ``policy_at(params, key, observation, level)``;
 - the losses read a transition's level back from its observation (:func:`level_of`) and score the critic's return
   distribution with that level's measure (:func:`risk_of_samples`, :func:`risk_of_categorical`).
 
@@ -20,9 +24,11 @@ conditioned actor as bold at level 0.1 as at 1, the log-uniform one made it leve
 A fixed risk measure (``risk.RiskMeasure``) passes through every function here unchanged, so an agent's code has one
 path for both.
 """
+import dataclasses
 from typing import Optional, Sequence
 
 import dm_env
+import jax.numpy as jnp
 import numpy as np
 from dm_env import specs
 
@@ -69,14 +75,57 @@ def is_conditioned(measure) -> bool:
   return isinstance(measure, RiskRange)
 
 
+FEATURE_SCALES = ("linear", "log")
+
+
+@dataclasses.dataclass(frozen=True)
+class EncodedRange(RiskRange):
+  """A :class:`risk.RiskRange` with the scale its level is fed to the networks on (``feature_scale``: linear or log).
+
+  It prints as its range (``str``: ``cvar:0.05..1``), so a run's saved ``risk`` is the user's spec and the scale is
+  saved beside it (``ExperimentConfig.level_feature``)."""
+  feature_scale: str = "linear"
+
+  def __post_init__(self):
+    super().__post_init__()
+    check_feature_scale(self, self.feature_scale)
+
+
+def check_feature_scale(measure: RiskRange, scale: str) -> None:
+  """ValueError naming the problem if ``measure``'s levels cannot be fed on ``scale``."""
+  if scale not in FEATURE_SCALES:
+    raise ValueError(f"level feature {scale!r} is not one of {', '.join(FEATURE_SCALES)}")
+  if scale == "log" and measure.low <= 0.0:
+    raise ValueError(f"level feature 'log' needs a range above 0; {measure} starts at {measure.low!r}")
+
+
+def encoded(measure, scale: str = "linear"):
+  """A range with its level fed on ``scale`` (an :class:`EncodedRange`); a fixed measure as it is."""
+  if not is_conditioned(measure):
+    return measure
+  return EncodedRange(measure.name, measure.low, measure.high, scale)
+
+
+def feature_scale(measure: RiskRange) -> str:
+  return getattr(measure, "feature_scale", "linear")
+
+
 def feature(measure: RiskRange, level):
-  """The level's network input in [-1, 1] (numpy or jnp)."""
+  """The level's network input in [-1, 1] (numpy arrays or floats, in their own precision): ``2 u - 1``, ``u`` the
+  level's place on the range on the measure's scale (module docstring)."""
+  if feature_scale(measure) == "log":
+    return 2.0 * np.log(level / measure.low) / float(np.log(measure.high / measure.low)) - 1.0
   return 2.0 * (level - measure.low) / (measure.high - measure.low) - 1.0
 
 
 def level_of(measure: RiskRange, observation):
-  """The level of observations [..., O + 1] whose last component is its feature -> [...]."""
-  return measure.low + (observation[..., -1] + 1.0) * 0.5 * (measure.high - measure.low)
+  """The level of observations [..., O + 1] whose last component is its feature -> [...] (jnp inside a jitted loss).
+  On the log scale the level is clipped to the range (exp's rounding can leave 1 + 1e-7 at the top)."""
+  u = (observation[..., -1] + 1.0) * 0.5
+  if feature_scale(measure) == "log":
+    level = measure.low * jnp.exp(u * float(np.log(measure.high / measure.low)))
+    return jnp.clip(level, measure.low, measure.high)
+  return measure.low + u * (measure.high - measure.low)
 
 
 def risk_of_samples(measure, z, observation):
@@ -91,6 +140,22 @@ def risk_of_categorical(measure, probs, atoms, observation):
   if is_conditioned(measure):
     return measure.from_categorical(probs, atoms, level_of(measure, observation))
   return measure.from_categorical(probs, atoms)
+
+
+def level_policy(policy, measure: RiskRange):
+  """A conditioned actor's ``policy(params, key, observation [..., O + 1])`` (an agent builder's ``make_policy``)
+  -> ``policy_at(params, key, observation [..., O], level)``: the level as an argument, a float or an array [...]
+  (one per observation), fed on the measure's scale as :class:`LevelObservation` feeds it. A level outside the
+  range is ``RiskRange.measure``'s ValueError, naming the range."""
+  def policy_at(params, key, observation, level):
+    observation = np.asarray(observation, np.float32)
+    level = np.broadcast_to(np.asarray(level, np.float64), observation.shape[:-1])
+    outside = level[(level < measure.low) | (level > measure.high)]
+    if outside.size:
+      measure.measure(float(outside.flat[0]))  # raises, naming the range
+    f = np.asarray(feature(measure, level), np.float32)[..., None]
+    return policy(params, key, np.concatenate([observation, f], axis=-1))
+  return policy_at
 
 
 SAMPLINGS = ("auto", "uniform", "log")

@@ -109,6 +109,8 @@ BAD_FLAGS = [
     (["--task=walker_walk+push:rate=1000"], "must lie in [0, 1]"),
     (["--task=walker_walk", "--risk=wang:-1..0", "--level_sampling=log"], "needs a range above 0"),
     (["--task=walker_walk", "--risk=cvar0.1", "--level_sampling=log"], "applies to a risk range"),
+    (["--task=walker_walk", "--risk=wang:-1..0", "--level_feature=log"], "level feature 'log' needs a range above 0"),
+    (["--task=walker_walk", "--risk=cvar0.1", "--level_feature=log"], "--level_feature=log applies to a risk range"),
 ]
 
 
@@ -291,10 +293,35 @@ def test_risky_task_run_and_evaluate_report_risk_events(tmp_path):
 
 def test_conditioned_actor_run_evaluate_at_levels_and_refusals(tmp_path):
   workdir = tmp_path / "run"
-  result = run("run.py", "--agent=sdpg", "--risk=cvar:0.05..1", f"--config={TINY['sdpg']}", f"--workdir={workdir}",
-               *SMALL_RUN, cwd=tmp_path)
+  result = run("run.py", "--agent=sdpg", "--risk=cvar:0.05..1", "--level_feature=log", f"--config={TINY['sdpg']}",
+               f"--workdir={workdir}", *SMALL_RUN, cwd=tmp_path)
   assert result.returncode == 0, result.stderr[-3000:]
-  assert json.loads((workdir / "config.json").read_text())["risk"] == "cvar:0.05..1.0"  # the range is stored
+  saved = json.loads((workdir / "config.json").read_text())
+  assert saved["risk"] == "cvar:0.05..1.0" and saved["experiment"]["level_feature"] == "log"  # the range is stored
+  from agents import runs
+  from sdpg_control import envs, specs
+  saved, _, builder = runs.read(str(workdir))
+  measure = runs.measure(saved)
+  assert measure.feature_scale == "log"   # what evaluate.py feeds the actor
+  # Deployment through the policy API (conditioning.level_policy): the level as an argument gives the actions the
+  # evaluation wrapper's observations give.
+  env = conditioning.LevelObservation(envs.make_environment(saved["experiment"]["task"], 0), measure, level=0.1)
+  spec = specs.make_environment_spec(env)
+  learner, _ = runs.restore(str(workdir), builder, spec, measure)
+  params = learner.get_variables(["policy"])[0]
+  policy = builder.make_policy(spec, evaluation=True)
+  o = env.reset().observation
+  policy_at = conditioning.level_policy(policy, measure)
+  np.testing.assert_allclose(np.asarray(policy_at(params, None, o[:-1], 0.1)), np.asarray(policy(params, None, o)),
+                             atol=1e-6)
+  # what it feeds: the observation with the level's feature on the run's scale (2 ln(0.1 / 0.05) / ln 20 - 1 =
+  # -0.537244; the range's top 1), one level per row of a batch
+  echo = conditioning.level_policy(lambda params, key, observation: observation, measure)
+  fed = echo(None, None, np.stack([o[:-1], o[:-1]]), [0.1, 1.0])
+  assert fed.shape == (2, o.shape[0]) and np.allclose(fed[:, -1], [-0.537244, 1.0], atol=1e-6)
+  np.testing.assert_array_equal(fed[:, :-1], np.stack([o[:-1], o[:-1]]))
+  with pytest.raises(ValueError, match=re.escape("risk level 0.01 is outside the trained range cvar:0.05..1.0")):
+    policy_at(params, None, o[:-1], 0.01)
   result = run("evaluate.py", f"--workdir={workdir}", "--episodes=2", "--critic_samples=20", "--risk=cvar0.1",
                "--risk_levels=0.05,0.5,1", cwd=tmp_path)
   assert result.returncode == 0, result.stderr[-3000:]
@@ -378,3 +405,35 @@ def test_a_run_saved_before_level_sampling_resumes_with_uniform_levels():
   assert upgraded["experiment"]["level_sampling"] == "uniform"
   new = {**old, "experiment": {**old["experiment"], "level_sampling": "log"}}
   assert experiment_config.upgrade_run_description(new)["experiment"]["level_sampling"] == "log"
+
+
+def test_level_feature_linear_and_log():
+  """conditioning.feature on cvar:0.05..1: linear 0.1 -> 2 (0.1 - 0.05) / 0.95 - 1 = -0.894737; log 0.1 ->
+  2 ln(2) / ln(20) - 1 = 2 (0.693147) / 2.995732 - 1 = -0.537244, 0.25 -> 2 ln(5) / ln(20) - 1 = 2 (1.609438) /
+  2.995732 - 1 = 0.074487, the ends -1 and 1; level_of reads each back (float32 observations)."""
+  trained = risk.parse("cvar:0.05..1")
+  log = conditioning.encoded(trained, "log")
+  assert str(log) == "cvar:0.05..1.0" and log.measure(0.1) == risk.parse("cvar0.1")  # prints and acts as its range
+  assert conditioning.encoded(trained) == conditioning.encoded(trained, "linear")
+  assert conditioning.encoded(risk.parse("cvar0.1"), "log") == risk.parse("cvar0.1")  # a fixed measure as it is
+  assert conditioning.feature(trained, 0.1) == pytest.approx(-0.894737, abs=1e-6)
+  levels = np.array([0.05, 0.1, 0.25, 1.0], np.float32)
+  f = conditioning.feature(log, levels)
+  assert f.dtype == np.float32
+  assert np.allclose(f, [-1.0, -0.537244, 0.074487, 1.0], atol=1e-6)
+  observation = np.stack([np.zeros(4, np.float32), f], axis=-1)
+  assert np.allclose(conditioning.level_of(log, observation), levels, rtol=1e-6)
+  assert float(np.max(conditioning.level_of(log, observation))) <= 1.0   # clipped into the range
+  # the losses' measure: the level read back on the run's scale
+  z = np.tile(np.arange(20, dtype=np.float32), (4, 1))   # samples 0..19: CVaR_alpha = mean of the lowest 20 alpha
+  assert np.allclose(conditioning.risk_of_samples(log, z, observation), [0.0, 0.5, 2.0, 9.5], atol=1e-4)
+  with pytest.raises(ValueError, match=re.escape("level feature 'log' needs a range above 0; wang:-1.0..0.0 starts")):
+    conditioning.encoded(risk.parse("wang:-1..0"), "log")
+  with pytest.raises(ValueError, match="level feature 'sqrt' is not one of linear, log"):
+    conditioning.encoded(trained, "sqrt")
+  # runs saved before the option existed read back as linear; the default is linear
+  from sdpg_control.experiments import config as experiment_config
+  old = {"format": experiment_config.RUN_FORMAT, "agent": "d4pg", "risk": "cvar:0.05..1", "agent_config": {},
+         "experiment": {"task": "point_mass_cliff", "risk": "cvar:0.05..1"}}
+  assert experiment_config.upgrade_run_description(old)["experiment"]["level_feature"] == "linear"
+  assert ExperimentConfig(task="cartpole_balance").level_feature == "linear"

@@ -64,12 +64,13 @@ def test_neutral_gambles_and_cvar_plays_safe_more_seeds(agent, seed):
   _check(agent, seed)
 
 
-def conditioned_actions(agent: str, levels, seed: int = 0):
-  """A CVaR actor conditioned on alpha in [0.05, 1], trained on the bandit: its action at each of ``levels``."""
+def conditioned_actions(agent: str, levels, seed: int = 0, feature_scale: str = "linear"):
+  """A CVaR actor conditioned on alpha in [0.05, 1] (its level fed on ``feature_scale``), trained on the bandit: its
+  action at each of ``levels``."""
   from sdpg_control import conditioning
   from sdpg_control.testing import fakes
   from sdpg_control import specs
-  measure = risk.parse("cvar:0.05..1")
+  measure = conditioning.encoded(risk.parse("cvar:0.05..1"), feature_scale)
   config = dataclasses.replace(agents.PRESETS[agent]["control"], **AGENT_CONFIGS[agent])
   builder = agents.make_builder(agent, config)
   spec = specs.make_environment_spec(fakes.FakeEnvironment(obs_dim=2, act_dim=1))  # observation + level feature
@@ -83,14 +84,14 @@ def conditioned_actions(agent: str, levels, seed: int = 0):
   learner.step_many(UPDATES)
   policy = builder.make_policy(spec, evaluation=True)
   params = learner.get_variables(["policy"])[0]
-  return [float(np.asarray(policy(params, None, np.array([1.0, conditioning.feature(measure, level)],
-                                                           np.float32)))[0]) for level in levels]
+  policy_at = conditioning.level_policy(policy, measure)   # the level as an argument
+  return [float(np.asarray(policy_at(params, None, np.array([1.0], np.float32), level))[0]) for level in levels]
 
 
-def _check_switch(agent, seed):
+def _check_switch(agent, seed, feature_scale="linear"):
   # CVaR_alpha of the gamble beats the safe 0.2 exactly for alpha > 0.5 (bandit module docstring): the one actor
   # plays safe at alpha = 0.1 and 0.3, and gambles at alpha = 0.8 and 1.
-  safe_1, safe_3, gamble_8, gamble_10 = conditioned_actions(agent, [0.1, 0.3, 0.8, 1.0], seed)
+  safe_1, safe_3, gamble_8, gamble_10 = conditioned_actions(agent, [0.1, 0.3, 0.8, 1.0], seed, feature_scale)
   assert safe_1 < -0.5 and safe_3 < -0.5, (safe_1, safe_3)
   assert gamble_8 > 0.5 and gamble_10 > 0.5, (gamble_8, gamble_10)
 
@@ -112,3 +113,13 @@ def test_a_conditioned_actor_switches_at_the_right_level(agent):
 @pytest.mark.parametrize("agent", ["sdpg", "d4pg"])
 def test_a_conditioned_actor_switches_at_the_right_level_more_seeds(agent, seed):
   _check_switch(agent, seed)
+
+
+def test_a_conditioned_actor_fed_log_levels_switches_at_the_right_level():
+  # --level_feature=log: the level reaches the networks as 2 ln(alpha / 0.05) / ln(20) - 1 (the switch at 0.5 is
+  # feature 0.537); the losses read the level back on the same scale. SDPG switches there. D4PG does not (seed 0, at
+  # levels 0.1 / 0.3 / 0.45 / 0.55 / 0.8 / 1, 2026-12-19): fed log levels -0.99 -0.72 -0.72 -0.73 0.19 0.86 after
+  # 4000 updates and -0.99 -0.73 -0.72 -0.72 -0.49 0.67 after 8000, its switch between 0.8 and 1; fed linear levels
+  # -0.99 -0.95 -0.94 0.64 0.71 0.71 and, after 8000, -0.99 -0.74 -0.71 -0.71 0.57 0.62 (the log scale leaves 0.54 of
+  # the feature's width to the levels above 0.5, the linear scale 1.05). So D4PG's recipe keeps the linear feature.
+  _check_switch("sdpg", seed=0, feature_scale="log")

@@ -1,5 +1,7 @@
 """benchmarks/tradeoff_stats.py (risk_tradeoff.py's statistics): the paired bootstrap of risk-averse minus neutral,
 the comparison rows and the per-level rows of a conditioned run."""
+import re
+
 import numpy as np
 import pytest
 
@@ -84,6 +86,13 @@ def test_a_conditioned_run_gives_one_row_per_level(tmp_path):
   assert module.split_sampling("cvar:0.05..1") == ("cvar:0.05..1", "auto")
   assert module.split_sampling("cvar:0.05..1~uniform") == ("cvar:0.05..1", "uniform")
   assert module.level_spec("cvar:0.05..1~log", "0.1") == "cvar0.1" and module.is_range("cvar:0.05..1~log")
+  # ~ options become run.py flags; they combine, and an unknown one is refused by name
+  assert module.split_arm("cvar:0.05..1~log~logfeature") == (
+      "cvar:0.05..1", {"level_sampling": "log", "level_feature": "log"})
+  assert module.split_arm("cvar0.1") == ("cvar0.1", {})
+  assert module.split_sampling("cvar:0.05..1~logfeature") == ("cvar:0.05..1", "auto")
+  with pytest.raises(ValueError, match=re.escape("arm 'cvar:0.05..1~lg': unknown option ~lg; allowed: ~log, ")):
+    module.split_arm("cvar:0.05..1~lg")
 
 
 def test_conditioned_levels_against_the_fixed_arms_by_hand():

@@ -39,6 +39,10 @@ class ExperimentConfig(Validated):
   (log-uniform, equal mass per factor of the level; needs a range above 0) or ``auto``: ``log`` for a range above 0,
   else ``uniform`` (measured on point_mass_cliff: the README, issue 17). A fixed measure ignores it.
   Runs saved before the option existed drew uniformly and are read back with ``uniform``."""
+  level_feature: str = setting("linear", Choice(("linear", "log")))
+  """For a risk range: the scale the level is fed to the networks on (``sdpg_control.conditioning``): ``linear``
+  (``2 (level - low) / (high - low) - 1``) or ``log`` (the same on log levels; needs a range above 0). A fixed
+  measure ignores it. Runs saved before the option existed are read back with ``linear``."""
   seed: int = setting(0, Int(low=0, high=2 ** 31 - 1))
   """Seeds the environments, the networks, replay sampling, exploration and generator noise."""
   num_steps: int = setting(1_000_000, Int(low=1))
@@ -214,7 +218,7 @@ def upgrade_run_description(description: dict, where: str = "run") -> dict:
                              "agent_config": agent_config})
 
 
-_ADDED_EXPERIMENT_FIELDS = {"level_sampling": "uniform"}
+_ADDED_EXPERIMENT_FIELDS = {"level_sampling": "uniform", "level_feature": "linear"}
 """Experiment fields added since runs were first saved, at the values those runs ran with."""
 
 

@@ -119,7 +119,7 @@ class Experiment:
 
   def __init__(self, config: ExperimentConfig, builder: AgentBuilder, workdir: str, progress: bool = True):
     self.config, self.builder, self.workdir = config, builder, workdir
-    self.measure = risk.parse(config.risk)
+    self.measure = conditioning.encoded(risk.parse(config.risk), config.level_feature)
     agent_config = builder.config
     seed = config.seed
     self.env = envs.make_environment(config.task, seed, config.action_repeat, config.time_limit)
@@ -220,7 +220,7 @@ class Experiment:
       if saved[key] != mine[key]:
         raise checkpointing.CheckpointError(
             f"{path}: checkpoint is incompatible with this run: {key} is {saved[key]!r}, this run has {mine[key]!r}")
-    for key in ("task", "seed", "action_repeat", "time_limit"):
+    for key in ("task", "seed", "action_repeat", "time_limit", "level_feature"):
       if saved["experiment"][key] != mine["experiment"][key]:
         raise checkpointing.CheckpointError(
             f"{path}: checkpoint is incompatible with this run: {key} is {saved['experiment'][key]!r}, this run has "
