@@ -25,6 +25,9 @@ BUILDERS = {"sdpg": lambda: SDPGBuilder(SDPG_TINY), "d4pg": lambda: D4PGBuilder(
             "sdpg_twin": lambda: SDPGBuilder(dataclasses.replace(SDPG_TINY, num_critics=2)),
             # TD3's policy delay: a lax.cond inside the scanned update
             "sdpg_delayed": lambda: SDPGBuilder(dataclasses.replace(SDPG_TINY, policy_delay=2)),
+            # the three together (the recipe's twin generators, TD3's smoothing and delay): the CI case
+            "sdpg_twin_smoothed_delayed": lambda: SDPGBuilder(dataclasses.replace(
+                SDPG_TINY, num_critics=2, target_policy_noise=0.2, policy_delay=2)),
             "d4pg_delayed": lambda: D4PGBuilder(dataclasses.replace(D4PG_TINY, policy_delay=2))}
 
 
@@ -42,9 +45,10 @@ def _assert_trees_close(a, b):
     np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=2e-5, atol=1e-6)
 
 
-# Plain one-generator SDPG runs with -m slow (its path is in sdpg_smoothed and sdpg_delayed; the CI budget: 42 s).
-@pytest.mark.parametrize("agent", [pytest.param("sdpg", marks=pytest.mark.slow), "d4pg", "sdpg_smoothed", "sdpg_twin",
-                                   "sdpg_delayed", "d4pg_delayed"])
+# CI runs the combined SDPG case and D4PG with the delay (the lax.cond path and the plain one both run: 7 updates
+# at delay 2); the single-option cases run with -m slow (the CI budget: they took 16-31 s apiece on 2 busy cores).
+@pytest.mark.parametrize("agent", ["sdpg_twin_smoothed_delayed", "d4pg_delayed"] + [
+    pytest.param(agent, marks=pytest.mark.slow) for agent in ("sdpg", "d4pg", "sdpg_smoothed", "sdpg_twin", "sdpg_delayed")])
 def test_fused_updates_equal_single_steps(agent):
   single, fused = _learner(agent), _learner(agent, updates_per_call=3)
   singles = [single.step() for _ in range(3)]
