@@ -17,6 +17,8 @@ recipe's defaults unless ``--sdpg_config`` / ``--d4pg_config`` say otherwise), t
   the fixed arm's 95% bootstrap interval over seeds, a verdict, whether each curve is monotone in the level, and the
   conditioned run's training time over its seed's fixed-level runs (train.csv's ``episode_seconds``);
   ``conditioned.png``: the trade-off curve, CVaR-0.1 and risky events against the level, the fixed arms beside it;
+- ``late.csv`` / ``late.md``: the same comparison on each run's training-time evaluations (``eval.csv``) from
+  ``--late_from`` of its frames on, averaged: where a policy spent the late part of training, not its last snapshot;
 - ``tradeoff.png``: mean against CVaR-0.1 of each run's evaluation returns, one marker per seed and risk, a panel
   per task and agent; ``learning_curves.png``: evaluation return during training, mean and range over seeds;
 - each run's ``config.json``, ``eval.csv``, ``learner.csv``, ``eval_report.json`` and ``evaluation/report.json``
@@ -52,7 +54,7 @@ from sdpg_control.experiments import sweep
 
 from tradeoff_stats import (collect, compare, comparison_markdown, conditioned_markdown,  # noqa: E402
                             conditioned_vs_fixed, is_range, level_curves, level_spec, per_task, read_csv,
-                            split_arm, split_level, training_cost)
+                            late_rows, split_arm, split_level, training_cost)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -74,6 +76,8 @@ flags.DEFINE_list("runs", ["runs/risk_tradeoff_recipe"], "Where the run folders 
                   "(to collect tasks trained in separate sweeps into one comparison).")
 flags.DEFINE_string("out", "benchmarks/results/risk_tradeoff", "Where the results go.")
 flags.DEFINE_bool("train", True, "Train missing runs (False: only collect what is there).")
+flags.DEFINE_float("late_from", 0.6, "late.csv / late.md: the same comparison on each run's training-time "
+                   "evaluations at or after this fraction of its frames, averaged (tradeoff_stats.late_rows).")
 
 METRICS = ["return_mean", "return_cvar_0.1", "return_min", "risk_events_per_episode", "episodes_with_risk_event",
            "train_seconds", "critic_predicted_cvar_0.1", "critic_pooled_cvar_0.1", "monte_carlo_discounted_cvar_0.1",
@@ -126,6 +130,15 @@ def train_and_evaluate(task, agent, risk_spec, seed, num_steps, runs, log):
     with open(os.path.join(runs, name + ".log"), "a") as out:
       subprocess.run(command, check=True, stdout=out, stderr=subprocess.STDOUT)
   return workdir
+
+
+def late_markdown(late, comparison) -> str:
+  """late.md: the window, then the late comparison's table (comparison.md's columns)."""
+  windows = sorted({(r["from_frames"], r["to_frames"], r["evaluations"]) for r in late})
+  head = ("Late training (`--late_from`): each run's training-time evaluations (10 episodes each; CVaR-0.1 of 10 "
+          "episodes is the worst one) averaged over frames " + ", ".join(f"{a}-{b} ({n} evaluations)"
+                                                                       for a, b, n in windows) + ".\n\n")
+  return head + comparison_markdown(comparison)
 
 
 def summarise(rows):
@@ -274,13 +287,14 @@ def main(argv):
         log(f"done {run_name(*job[:4])}")
       except subprocess.CalledProcessError as e:
         log(f"FAILED {run_name(*job[:4])}: {e} (see {job[5]}/{run_name(*job[:4])}.log)")
-  rows = []
+  rows, late = [], []
   for job in jobs:
     if job not in done or not os.path.exists(os.path.join(done[job], "evaluation", "report.json")):
       continue
     task, agent, risk_spec, seed, _, _ = job
     workdir = done[job]
     rows.extend(collect(task, agent, risk_spec, seed, workdir))
+    late.extend(late_rows(task, agent, risk_spec, seed, workdir, FLAGS.late_from))
     target = os.path.join(FLAGS.out, "runs", run_name(task, agent, risk_spec, seed))
     os.makedirs(os.path.join(target, "evaluation"), exist_ok=True)
     for name in ["config.json", "train.csv", "eval.csv", "learner.csv", "eval_report.json",
@@ -291,6 +305,10 @@ def main(argv):
   if not rows:
     log("no finished runs")
     return
+  late_comparison = compare(late, FLAGS.risks[0], num_resamples=FLAGS.bootstrap) if late else []
+  if late_comparison:   # where each policy spent the late part of training, not only its last snapshot
+    sweep.write_csv(os.path.join(FLAGS.out, "late.csv"), late_comparison)
+    sweep.atomic_write(os.path.join(FLAGS.out, "late.md"), late_markdown(late, late_comparison))
   sweep.write_csv(os.path.join(FLAGS.out, "runs.csv"), rows)
   summary = summarise(rows)
   sweep.write_csv(os.path.join(FLAGS.out, "summary.csv"), summary)

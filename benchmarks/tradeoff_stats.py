@@ -163,6 +163,28 @@ def collect(task, agent, risk_spec, seed, workdir):
                                                                     float("nan"))}]
 
 
+def late_rows(task, agent, risk_spec, seed, workdir, start_fraction: float):
+  """The run's late-training row, from its training-time evaluations (``eval.csv``: ``--eval_episodes`` episodes,
+  10 in these sweeps, every ``--eval_every`` frames): the mean over the evaluations at or after ``start_fraction`` of
+  the run's last evaluated frame of ``return_mean``, ``return_cvar_0.1`` (each evaluation's CVaR-0.1 of its episodes:
+  with 10 episodes, its worst one) and ``risk_events_per_episode``. A policy that wanders between holds is scored on
+  where it spends the late part of training, not on where its last snapshot stands. [] for a risk range's run (its
+  training evaluations draw levels) or a run without evaluations in the window."""
+  path = os.path.join(workdir, "eval.csv")
+  if is_range(risk_spec) or not os.path.exists(path):
+    return []
+  evaluations = read_csv(path)
+  if not evaluations:
+    return []
+  last = max(int(r["env_steps"]) for r in evaluations)
+  late = [r for r in evaluations if int(r["env_steps"]) >= start_fraction * last]
+  mean = lambda key: float(np.mean([float(r[key]) for r in late]))
+  return [{"task": task, "agent": agent, "risk": risk_spec, "seed": int(seed), "from_frames": min(
+      int(r["env_steps"]) for r in late), "to_frames": last, "evaluations": len(late),
+           "return_mean": mean("return_mean"), "return_cvar_0.1": mean("return_cvar_0.1"),
+           "risk_events_per_episode": mean("risk_events_mean")}]
+
+
 def comparison_markdown(comparison) -> str:
   lines = ["| task | agent | risk | metric | seeds | neutral | risk-averse | difference | 95% interval |",
            "|---|---|---|---|---|---|---|---|---|"]

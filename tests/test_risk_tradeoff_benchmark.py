@@ -171,3 +171,29 @@ def test_split_level():
   module = load_module()
   assert module.split_level("cvar:0.05..1~log@0.25") == ("cvar:0.05..1~log", 0.25)
   assert module.split_level("cvar0.1") == ("cvar0.1", None)
+
+
+def test_late_rows_average_the_evaluations_in_the_window_by_hand(tmp_path):
+  stats = load_module()
+  run = tmp_path / "run"
+  run.mkdir()
+  columns = "env_steps,learner_steps,episodes,return_mean,return_std,return_min,return_cvar_0.1,risk_events_mean"
+  rows = ["0,0,10,1.0,0,0,0.0,0.0", "25,25,10,2.0,0,0,1.0,4.0", "50,50,10,3.0,0,0,2.0,3.0",
+          "75,75,10,5.0,0,0,4.0,1.0", "100,100,10,7.0,0,0,3.0,2.0"]
+  (run / "eval.csv").write_text("\n".join([columns] + rows) + "\n")
+  # start 0.5 of the last frame 100: the evaluations at 50, 75, 100. Means: return (3 + 5 + 7) / 3 = 5,
+  # CVaR-0.1 (2 + 4 + 3) / 3 = 3, events (3 + 1 + 2) / 3 = 2.
+  (row,) = stats.late_rows("t", "d4pg", "cvar0.1", 3, str(run), 0.5)
+  assert (row["from_frames"], row["to_frames"], row["evaluations"]) == (50, 100, 3)
+  assert (row["return_mean"], row["return_cvar_0.1"], row["risk_events_per_episode"]) == (5.0, 3.0, 2.0)
+  assert row["seed"] == 3 and row["risk"] == "cvar0.1"
+  # 0.76: only 100 (75 < 76); 0: all five ((0 + 4 + 3 + 1 + 2) / 5 = 2 events).
+  assert stats.late_rows("t", "d4pg", "cvar0.1", 3, str(run), 0.76)[0]["evaluations"] == 1
+  assert stats.late_rows("t", "d4pg", "cvar0.1", 3, str(run), 0.0)[0]["risk_events_per_episode"] == 2.0
+  # A range's training evaluations draw levels: no late row; nor without eval.csv.
+  assert stats.late_rows("t", "d4pg", "cvar:0.05..1", 3, str(run), 0.5) == []
+  assert stats.late_rows("t", "d4pg", "cvar0.1", 3, str(tmp_path / "none"), 0.5) == []
+  # The late rows pair by seed like the final ones: cvar0.1 minus neutral, one seed, (d, d, d).
+  neutral = dict(row, risk="neutral", risk_events_per_episode=3.5)
+  (events,) = [c for c in stats.compare([neutral, row]) if c["metric"] == "risk_events_per_episode"]
+  assert (events["difference"], events["ci_low"], events["ci_high"]) == (-1.5, -1.5, -1.5)
