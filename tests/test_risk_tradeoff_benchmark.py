@@ -197,3 +197,35 @@ def test_late_rows_average_the_evaluations_in_the_window_by_hand(tmp_path):
   neutral = dict(row, risk="neutral", risk_events_per_episode=3.5)
   (events,) = [c for c in stats.compare([neutral, row]) if c["metric"] == "risk_events_per_episode"]
   assert (events["difference"], events["ci_low"], events["ci_high"]) == (-1.5, -1.5, -1.5)
+
+
+def test_collecting_archived_runs_writes_the_final_and_the_late_comparison(tmp_path):
+  """risk_tradeoff.py --train=false on three archived seeds of the cliff (D4PG, neutral and cvar0.1, 50k frames):
+  nothing trains or evaluates (the reports are there and fresh); comparison.md and late.md are written, late.csv's
+  rows equal tradeoff_stats' from the same folders."""
+  import os
+  import shutil
+  import subprocess
+  import sys
+  root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+  archive = os.path.join(root, "benchmarks", "results", "risk_tradeoff_cliff_wang", "runs")
+  runs, out = tmp_path / "runs", tmp_path / "out"
+  arms = [(r, s) for r in ("neutral", "cvar0.1") for s in range(3)]
+  names = [f"point_mass_cliff_d4pg_{r}_seed{s}" for r, s in arms]
+  for name in names:
+    shutil.copytree(os.path.join(archive, name), runs / name)   # copy2: mtimes kept, so the reports stay fresh
+  result = subprocess.run(
+      [sys.executable, os.path.join(root, "benchmarks", "risk_tradeoff.py"), "--tasks=point_mass_cliff",
+       "--agents=d4pg", "--risks=neutral,cvar0.1", "--seeds=0,1,2", "--num_steps=50000", f"--runs={runs}",
+       f"--out={out}", "--train=false", "--bootstrap=200"],
+      capture_output=True, text=True, timeout=300, env={**os.environ, "MUJOCO_GL": "disable", "JAX_PLATFORMS": "cpu"})
+  assert result.returncode == 0, result.stderr[-3000:]
+  assert "launch/run.py" not in result.stdout and "launch/evaluate.py" not in result.stdout
+  stats = load_module()
+  late = stats.read_csv(out / "late.csv")
+  expected = stats.compare([row for (r, s), name in zip(arms, names) for row in stats.late_rows(
+      "point_mass_cliff", "d4pg", r, s, str(runs / name), 0.6)], num_resamples=200)
+  assert len(expected) == 3
+  assert [(r["metric"], float(r["difference"])) for r in late] == [(e["metric"], e["difference"]) for e in expected]
+  assert "30000-50000 (3 evaluations)" in (out / "late.md").read_text()
+  assert "| point_mass_cliff | d4pg | cvar0.1 | risk_events_per_episode | 3 |" in (out / "comparison.md").read_text()
