@@ -261,6 +261,8 @@ def main(argv):
     folders = per_task(FLAGS.runs, FLAGS.tasks, "--runs")
     for risk_spec in FLAGS.risks:
       split_arm(risk_spec)
+    if not 0.0 <= FLAGS.late_from <= 1.0:
+      raise ValueError(f"--late_from={FLAGS.late_from}: must lie in [0, 1] (a fraction of each run's frames)")
   except ValueError as e:
     raise app.UsageError(str(e))
   unknown = sorted(set(FLAGS.agents) - {"sdpg", "d4pg"})

@@ -169,7 +169,10 @@ def late_rows(task, agent, risk_spec, seed, workdir, start_fraction: float):
   the run's last evaluated frame of ``return_mean``, ``return_cvar_0.1`` (each evaluation's CVaR-0.1 of its episodes:
   with 10 episodes, its worst one) and ``risk_events_per_episode``. A policy that wanders between holds is scored on
   where it spends the late part of training, not on where its last snapshot stands. [] for a risk range's run (its
-  training evaluations draw levels) or a run without evaluations in the window."""
+  training evaluations hold the range's top level only) or a run without evaluations; ValueError for a
+  ``start_fraction`` outside [0, 1]."""
+  if not 0.0 <= start_fraction <= 1.0:
+    raise ValueError(f"the late window's start {start_fraction!r} must lie in [0, 1] (a fraction of the frames)")
   path = os.path.join(workdir, "eval.csv")
   if is_range(risk_spec) or not os.path.exists(path):
     return []
@@ -177,10 +180,10 @@ def late_rows(task, agent, risk_spec, seed, workdir, start_fraction: float):
   if not evaluations:
     return []
   last = max(int(r["env_steps"]) for r in evaluations)
-  late = [r for r in evaluations if int(r["env_steps"]) >= start_fraction * last]
+  late = [r for r in evaluations if int(r["env_steps"]) >= start_fraction * last]   # never empty: ``last`` is in
   mean = lambda key: float(np.mean([float(r[key]) for r in late]))
-  return [{"task": task, "agent": agent, "risk": risk_spec, "seed": int(seed), "from_frames": min(
-      int(r["env_steps"]) for r in late), "to_frames": last, "evaluations": len(late),
+  return [{"task": task, "agent": agent, "risk": risk_spec, "seed": int(seed),
+           "from_frames": min(int(r["env_steps"]) for r in late), "to_frames": last, "evaluations": len(late),
            "return_mean": mean("return_mean"), "return_cvar_0.1": mean("return_cvar_0.1"),
            "risk_events_per_episode": mean("risk_events_mean")}]
 

@@ -193,6 +193,8 @@ def test_late_rows_average_the_evaluations_in_the_window_by_hand(tmp_path):
   # A range's training evaluations draw levels: no late row; nor without eval.csv.
   assert stats.late_rows("t", "d4pg", "cvar:0.05..1", 3, str(run), 0.5) == []
   assert stats.late_rows("t", "d4pg", "cvar0.1", 3, str(tmp_path / "none"), 0.5) == []
+  with pytest.raises(ValueError, match=r"late window's start 1.5 must lie in \[0, 1\]"):
+    stats.late_rows("t", "d4pg", "cvar0.1", 3, str(run), 1.5)
   # The late rows pair by seed like the final ones: cvar0.1 minus neutral, one seed, (d, d, d).
   neutral = dict(row, risk="neutral", risk_events_per_episode=3.5)
   (events,) = [c for c in stats.compare([neutral, row]) if c["metric"] == "risk_events_per_episode"]
@@ -214,11 +216,16 @@ def test_collecting_archived_runs_writes_the_final_and_the_late_comparison(tmp_p
   names = [f"point_mass_cliff_d4pg_{r}_seed{s}" for r, s in arms]
   for name in names:
     shutil.copytree(os.path.join(archive, name), runs / name)   # copy2: mtimes kept, so the reports stay fresh
-  result = subprocess.run(
-      [sys.executable, os.path.join(root, "benchmarks", "risk_tradeoff.py"), "--tasks=point_mass_cliff",
-       "--agents=d4pg", "--risks=neutral,cvar0.1", "--seeds=0,1,2", "--num_steps=50000", f"--runs={runs}",
-       f"--out={out}", "--train=false", "--bootstrap=200"],
-      capture_output=True, text=True, timeout=300, env={**os.environ, "MUJOCO_GL": "disable", "JAX_PLATFORMS": "cpu"})
+  def collect(*extra):
+    return subprocess.run(
+        [sys.executable, os.path.join(root, "benchmarks", "risk_tradeoff.py"), "--tasks=point_mass_cliff",
+         "--agents=d4pg", "--risks=neutral,cvar0.1", "--seeds=0,1,2", "--num_steps=50000", f"--runs={runs}",
+         f"--out={out}", "--train=false", "--bootstrap=200", *extra], capture_output=True, text=True, timeout=300,
+        env={**os.environ, "MUJOCO_GL": "disable", "JAX_PLATFORMS": "cpu"})
+  refused = collect("--late_from=1.5")
+  assert refused.returncode != 0 and "--late_from=1.5: must lie in [0, 1]" in refused.stderr, refused.stderr[-2000:]
+  assert not out.exists()
+  result = collect()
   assert result.returncode == 0, result.stderr[-3000:]
   assert "launch/run.py" not in result.stdout and "launch/evaluate.py" not in result.stdout
   stats = load_module()
