@@ -181,7 +181,8 @@ def late_rows(task, agent, risk_spec, seed, workdir, start_fraction: float):
     return []
   last = max(int(r["env_steps"]) for r in evaluations)
   late = [r for r in evaluations if int(r["env_steps"]) >= start_fraction * last]   # never empty: ``last`` is in
-  mean = lambda key: float(np.mean([float(r[key]) for r in late]))
+  # a task without risky events has no risk_events_mean column: nan, as collect() gives
+  mean = lambda key: float(np.mean([float(r.get(key) or "nan") for r in late]))
   return [{"task": task, "agent": agent, "risk": risk_spec, "seed": int(seed),
            "from_frames": min(int(r["env_steps"]) for r in late), "to_frames": last, "evaluations": len(late),
            "return_mean": mean("return_mean"), "return_cvar_0.1": mean("return_cvar_0.1"),

@@ -193,6 +193,10 @@ def test_late_rows_average_the_evaluations_in_the_window_by_hand(tmp_path):
   # A range's training evaluations draw levels: no late row; nor without eval.csv.
   assert stats.late_rows("t", "d4pg", "cvar:0.05..1", 3, str(run), 0.5) == []
   assert stats.late_rows("t", "d4pg", "cvar0.1", 3, str(tmp_path / "none"), 0.5) == []
+  # A task without risky events (no risk_events_mean column): nan events, the rest as before.
+  (run / "eval.csv").write_text("\n".join([columns.rsplit(",", 1)[0]] + [r.rsplit(",", 1)[0] for r in rows]) + "\n")
+  (plain,) = stats.late_rows("t", "d4pg", "cvar0.1", 3, str(run), 0.5)
+  assert plain["return_mean"] == 5.0 and np.isnan(plain["risk_events_per_episode"])
   with pytest.raises(ValueError, match=r"late window's start 1.5 must lie in \[0, 1\]"):
     stats.late_rows("t", "d4pg", "cvar0.1", 3, str(run), 1.5)
   # The late rows pair by seed like the final ones: cvar0.1 minus neutral, one seed, (d, d, d).
