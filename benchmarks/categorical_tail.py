@@ -7,8 +7,9 @@ its mean. A categorical critic cannot hold a Dirac off its atoms: rlax's L2 proj
 target ``R + gamma^n z`` between the two atoms around it, and bootstrapping the n-step target through the projection
 again and again (the distributional Bellman operator followed by the projection, iterated to its fixed point) leaves
 a distribution whose CVaR-0.1 is below the mean even though nothing is random. That gap, ``mean - CVaR-0.1`` at the
-fixed point, is printed for a grid of true values ``Q`` and for each support,: the risk measure a CVaR actor climbs is the true one minus this artefact, which rises with Q
-between two atoms and drops back at each atom (a staircase with steps one atom spacing wide).
+fixed point, is printed for a grid of true values ``Q`` and for each support: the risk measure a CVaR actor climbs
+is the true one minus this artefact, which rises with Q between two atoms and drops back at each atom (a
+staircase with steps one atom spacing wide).
 
 The mean is kept exactly (the L2 projection preserves it inside the support), so a neutral actor sees no artefact.
 """

@@ -40,7 +40,8 @@ def test_a_finer_grid_shrinks_the_artefact():
   values = np.linspace(140.0, 148.0, 9)
   coarse = tail.artefact(ATOMS, values, CVAR, 0.99, 3, 3000)
   fine = tail.artefact(np.linspace(-150.0, 250.0, 201), values, CVAR, 0.99, 3, 3000)
-  # The artefact is at most about a spacing (8 against 2); measured 7.00 and 1.75 (benchmarks/results/categorical_tail.md).
+  # The artefact is at most about a spacing (8 against 2); measured 7.00 and 1.75
+  # (benchmarks/results/categorical_tail.md).
   assert max(coarse["gap"]) > 6.0 and max(fine["gap"]) < 2.0
 
 
