@@ -135,6 +135,7 @@ def test_experiment_counts_frames_and_the_ratio_per_frame(tmp_path):
   rows = list(csv.DictReader(open(tmp_path / "eval.csv")))
   for r in rows:
     assert float(r["critic_risk_at_start"]) == pytest.approx(float(r["critic_mean_at_start"]), rel=1e-5)
+    assert float(r["critic_pooled_risk_at_start"]) == pytest.approx(float(r["critic_mean_at_start"]), rel=1e-5)
     assert float(r["monte_carlo_risk_at_start"]) == pytest.approx(float(r["monte_carlo_mean_at_start"]), rel=1e-5)
     # cartpole_balance rewards lie in [0, 1] per frame, so a discounted return of 50 agent steps of 2 frames lies in
     # [0, 2 * (1 - 0.99**50) / 0.01] = [0, 79.0]

@@ -284,7 +284,7 @@ class Experiment:
 
   def _critic_at_start(self) -> dict:
     """The critic's mean and risk (the actor's measure; a range's at the evaluation level) at the evaluation
-    episodes' start states, and the Monte-Carlo mean and risk of their discounted returns: as summed up to the
+    episodes' start states (the risk as the mean over states and of the pooled prediction), and the Monte-Carlo mean and risk of their discounted returns: as summed up to the
     time limit, and with the rest past it taken from the critic (``evaluation.bootstrapped_returns``)."""
     recorder, measure = self.eval_recorder, self.eval_measure
     critic_params = self.learner.get_variables(["critic"])[0]
@@ -299,6 +299,8 @@ class Experiment:
             "monte_carlo_mean_at_start": report["monte_carlo_discounted_mean"],
             "monte_carlo_bootstrapped_mean_at_start": report["monte_carlo_bootstrapped_mean"],
             "critic_risk_at_start": report[f"predicted_{measure}"],
+            # the measure of the mixture over the start states: what the Monte-Carlo risk estimates
+            "critic_pooled_risk_at_start": report[f"predicted_pooled_{measure}"],
             "monte_carlo_risk_at_start": report[f"monte_carlo_{measure}"],
             "monte_carlo_bootstrapped_risk_at_start": report[f"monte_carlo_bootstrapped_{measure}"]}
 
