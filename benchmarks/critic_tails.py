@@ -58,12 +58,13 @@ def expand(patterns) -> list:
 
 
 def markdown(rows) -> str:
-  lines = ["| run | critic mean | Monte-Carlo mean | critic CVaR-0.1 (pooled) | Monte-Carlo CVaR-0.1 | "
-           "CVaR-0.1 error | mean error |", "|---|---|---|---|---|---|---|"]
+  lines = ["| run | atoms / samples per state | critic mean | Monte-Carlo mean | critic CVaR-0.1 (pooled) | Monte-Carlo CVaR-0.1 | "
+           "CVaR-0.1 error | mean error |", "|---|---|---|---|---|---|---|---|"]
   for r in rows:
     pooled = f"{r['predicted_pooled_cvar']:.2f}" if r["pooled"] else f"<= {r['predicted_cvar']:.2f}"
     error = f"{r['cvar_error']:+.2f}" if r["pooled"] else f"<= {r['cvar_error']:+.2f}"
-    lines.append(f"| {r['run']} | {r['predicted_mean']:.2f} | {r['monte_carlo_mean']:.2f} | {pooled} | "
+    size = f"{r['atoms']} atoms" if r["atoms"] else f"{r['samples_per_state']} samples"
+    lines.append(f"| {r['run']} | {size} | {r['predicted_mean']:.2f} | {r['monte_carlo_mean']:.2f} | {pooled} | "
                  f"{r['monte_carlo_cvar']:.2f} | {error} | {r['mean_error']:+.2f} |")
   return "\n".join(lines) + ("\n\n(start states of the evaluation episodes; Monte-Carlo: the discounted returns "
                              "with the critic's value past the time limit added; `<=`: the report has only the mean "

@@ -28,8 +28,8 @@ def test_errors_by_hand_with_and_without_the_pooled_view(tmp_path):
   # no pooled view: the per-state mean 64.0 - 82.25 = -18.25, marked as a bound; mean 88.0 - 90.0 = -2.0
   assert not b["pooled"] and b["cvar_error"] == pytest.approx(-18.25) and b["mean_error"] == pytest.approx(-2.0)
   table = tails.markdown([a, b])
-  assert "| a | 96.00 | 90.50 | 82.00 | 80.50 | +1.50 | +5.50 |" in table
-  assert "| b | 88.00 | 90.00 | <= 64.00 | 82.25 | <= -18.25 | -2.00 |" in table
+  assert "| a | 101 atoms | 96.00 | 90.50 | 82.00 | 80.50 | +1.50 | +5.50 |" in table
+  assert "| b | 51 atoms | 88.00 | 90.00 | <= 64.00 | 82.25 | <= -18.25 | -2.00 |" in table
 
 
 def test_bad_folders_are_named(tmp_path):
