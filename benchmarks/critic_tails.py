@@ -12,63 +12,17 @@ cliff sweeps of that day) have only the mean over states of each state's CVaR (`
 least the pooled one (a mixture's CVaR is at most the mean of its parts' CVaRs), so ``predicted - Monte-Carlo``
 there bounds the pooled error from above.
 """
-import glob
 import json
 import os
 
 from absl import app, flags
+from critic_tail_stats import expand, markdown, tail_row  # noqa: E402  (benchmarks/ is on sys.path as a script)
+
+from sdpg_control.experiments import sweep
 
 FLAGS = flags.FLAGS
 flags.DEFINE_list("workdirs", [], "Run folders, or glob patterns of run folders, each with evaluation/report.json.")
 flags.DEFINE_string("out", "", "Write the table as JSON here (and the markdown beside it).")
-
-
-def tail_row(workdir: str) -> dict:
-  """One run's row: the critic's mean and CVaR-0.1 at the start states against Monte-Carlo's, and their errors."""
-  path = os.path.join(workdir, "evaluation", "report.json")
-  try:
-    with open(path) as f:
-      report = json.load(f)
-    critic = report["critic"]
-    row = {"run": os.path.basename(os.path.normpath(workdir)), "agent": report["agent"], "risk": report["risk"],
-           "atoms": critic.get("atoms"), "samples_per_state": critic.get("samples_per_state"),
-           "predicted_mean": float(critic["predicted_mean"]),
-           "monte_carlo_mean": float(critic["monte_carlo_bootstrapped_mean"]),
-           "predicted_cvar": float(critic["predicted_cvar0.1"]),
-           "predicted_pooled_cvar": float(critic.get("predicted_pooled_cvar0.1", float("nan"))),
-           "monte_carlo_cvar": float(critic["monte_carlo_bootstrapped_cvar0.1"])}
-  except (OSError, ValueError, KeyError, TypeError) as e:
-    raise ValueError(f"{path}: not an evaluation report with the critic's CVaR-0.1 ({type(e).__name__}: {e})") from None
-  pooled = row["predicted_pooled_cvar"]
-  row["pooled"] = pooled == pooled   # False: only the per-state mean is in the report (an upper bound, above)
-  row["cvar_error"] = (pooled if row["pooled"] else row["predicted_cvar"]) - row["monte_carlo_cvar"]
-  row["mean_error"] = row["predicted_mean"] - row["monte_carlo_mean"]
-  return row
-
-
-def expand(patterns) -> list:
-  """Run folders from folders and glob patterns, sorted, each once; ValueError naming a pattern that matches none."""
-  found = []
-  for pattern in patterns:
-    matches = sorted(p for p in glob.glob(pattern) if os.path.isdir(p))
-    if not matches:
-      raise ValueError(f"--workdirs: {pattern!r} matches no run folder")
-    found.extend(m for m in matches if m not in found)
-  return found
-
-
-def markdown(rows) -> str:
-  lines = ["| run | atoms / samples per state | critic mean | Monte-Carlo mean | critic CVaR-0.1 (pooled) | Monte-Carlo CVaR-0.1 | "
-           "CVaR-0.1 error | mean error |", "|---|---|---|---|---|---|---|---|"]
-  for r in rows:
-    pooled = f"{r['predicted_pooled_cvar']:.2f}" if r["pooled"] else f"<= {r['predicted_cvar']:.2f}"
-    error = f"{r['cvar_error']:+.2f}" if r["pooled"] else f"<= {r['cvar_error']:+.2f}"
-    size = f"{r['atoms']} atoms" if r["atoms"] else f"{r['samples_per_state']} samples"
-    lines.append(f"| {r['run']} | {size} | {r['predicted_mean']:.2f} | {r['monte_carlo_mean']:.2f} | {pooled} | "
-                 f"{r['monte_carlo_cvar']:.2f} | {error} | {r['mean_error']:+.2f} |")
-  return "\n".join(lines) + ("\n\n(start states of the evaluation episodes; Monte-Carlo: the discounted returns "
-                             "with the critic's value past the time limit added; `<=`: the report has only the mean "
-                             "over states of each state's CVaR, an upper bound of the pooled one)\n")
 
 
 def main(argv):
@@ -83,10 +37,8 @@ def main(argv):
   print(text)
   if FLAGS.out:
     os.makedirs(os.path.dirname(os.path.abspath(FLAGS.out)), exist_ok=True)
-    for path, content in ((FLAGS.out, json.dumps(rows, indent=1)), (os.path.splitext(FLAGS.out)[0] + ".md", text)):
-      with open(path + ".tmp", "w") as f:
-        f.write(content)
-      os.replace(path + ".tmp", path)
+    sweep.atomic_write(FLAGS.out, json.dumps(rows, indent=1))
+    sweep.atomic_write(os.path.splitext(FLAGS.out)[0] + ".md", text)
 
 
 if __name__ == "__main__":

@@ -1,11 +1,11 @@
-"""benchmarks/categorical_tail.py: the categorical critic's CVaR artefact, checked by hand."""
+"""benchmarks/critic_tail_stats.py (behind categorical_tail.py): the categorical CVaR artefact, checked by hand."""
 import numpy as np
 import pytest
 
 import benchmark_modules
 import risk
 
-tail = benchmark_modules.load("categorical_tail.py", "categorical_tail")
+tail = benchmark_modules.load("critic_tail_stats.py", "critic_tail_stats")
 ATOMS = np.linspace(-150.0, 250.0, 51)  # D4PG's default support: spacing 8, atoms ..., 82, 90, 98, ...
 CVAR = risk.parse("cvar0.1")
 

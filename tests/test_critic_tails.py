@@ -1,4 +1,4 @@
-"""benchmarks/critic_tails.py: the critic's start-state CVaR-0.1 against Monte-Carlo, from evaluation reports."""
+"""benchmarks/critic_tail_stats.py (behind critic_tails.py): start-state CVaR-0.1 against Monte-Carlo, by hand."""
 import json
 import os
 
@@ -6,7 +6,7 @@ import pytest
 
 import benchmark_modules
 
-tails = benchmark_modules.load("critic_tails.py", "critic_tails")
+tails = benchmark_modules.load("critic_tail_stats.py", "critic_tail_stats")
 
 
 def _run(tmp_path, name, critic, agent="d4pg", risk="cvar0.1"):

@@ -1,0 +1,103 @@
+"""Pure functions behind benchmarks/categorical_tail.py and benchmarks/critic_tails.py (no flags, so tests import
+them): the CVaR artefact of a categorical support, and a run's critic tail against Monte-Carlo."""
+import functools
+import glob
+import json
+import os
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import rlax
+
+
+def parse_support(text: str) -> np.ndarray:
+  """``'vmin:vmax:num_atoms'`` -> the atoms [num_atoms]; a clear ValueError for anything else."""
+  parts = text.split(":")
+  try:
+    vmin, vmax, k = float(parts[0]), float(parts[1]), int(parts[2])
+    if len(parts) != 3:
+      raise ValueError
+  except (ValueError, IndexError):
+    raise ValueError(f"support {text!r}: expected vmin:vmax:num_atoms, e.g. -150:250:51") from None
+  if not vmin < vmax or k < 2:
+    raise ValueError(f"support {text!r}: needs vmin < vmax and at least 2 atoms")
+  return np.linspace(vmin, vmax, k)
+
+
+def fixed_point(atoms: np.ndarray, value: float, discount: float, n_step: int, iterations: int) -> np.ndarray:
+  """Probabilities [K] of the fixed point of ``p <- Pi(R + gamma^n z, p)`` for a constant reward r with
+  ``r / (1 - gamma) = value`` (so the true return is the Dirac at ``value``); Pi is rlax's L2 projection."""
+  gamma_n = discount ** n_step
+  r_n = value * (1.0 - gamma_n)  # the n-step reward sum of a constant reward whose return is `value`
+  atoms = jnp.asarray(atoms, jnp.float32)
+  p = jnp.zeros(atoms.shape).at[jnp.argmin(jnp.abs(atoms - value))].set(1.0)
+  return np.asarray(_iterate(atoms, p, jnp.float32(r_n), jnp.float32(gamma_n), iterations), np.float64)
+
+
+@functools.partial(jax.jit, static_argnums=4)
+def _iterate(atoms, p, r_n, gamma_n, iterations):
+  step = lambda _, p: rlax.categorical_l2_project(r_n + gamma_n * atoms, p, atoms)
+  return jax.lax.fori_loop(0, iterations, step, p)
+
+
+def artefact(atoms: np.ndarray, values: np.ndarray, measure, discount: float, n_step: int,
+             iterations: int) -> dict:
+  """For each true value: the fixed point's mean and its measure; the gap mean - measure [V]."""
+  means, risks = [], []
+  for v in values:
+    p = fixed_point(atoms, float(v), discount, n_step, iterations)
+    means.append(float(p @ atoms))
+    risks.append(float(measure.from_categorical(np.asarray(p, np.float32), np.asarray(atoms, np.float32))))
+  means, risks = np.array(means), np.array(risks)
+  return {"values": [float(v) for v in values], "mean": means.tolist(), "risk": risks.tolist(),
+          "gap": (means - risks).tolist()}
+
+
+def tail_row(workdir: str) -> dict:
+  """One run's row: the critic's mean and CVaR-0.1 at the start states against Monte-Carlo's, and their errors."""
+  path = os.path.join(workdir, "evaluation", "report.json")
+  try:
+    with open(path) as f:
+      report = json.load(f)
+    critic = report["critic"]
+    row = {"run": os.path.basename(os.path.normpath(workdir)), "agent": report["agent"], "risk": report["risk"],
+           "atoms": critic.get("atoms"), "samples_per_state": critic.get("samples_per_state"),
+           "predicted_mean": float(critic["predicted_mean"]),
+           "monte_carlo_mean": float(critic["monte_carlo_bootstrapped_mean"]),
+           "predicted_cvar": float(critic["predicted_cvar0.1"]),
+           "predicted_pooled_cvar": float(critic.get("predicted_pooled_cvar0.1", float("nan"))),
+           "monte_carlo_cvar": float(critic["monte_carlo_bootstrapped_cvar0.1"])}
+  except (OSError, ValueError, KeyError, TypeError) as e:
+    raise ValueError(f"{path}: not an evaluation report with the critic's CVaR-0.1 ({type(e).__name__}: {e})") from None
+  pooled = row["predicted_pooled_cvar"]
+  row["pooled"] = pooled == pooled   # False: only the per-state mean is in the report (an upper bound, above)
+  row["cvar_error"] = (pooled if row["pooled"] else row["predicted_cvar"]) - row["monte_carlo_cvar"]
+  row["mean_error"] = row["predicted_mean"] - row["monte_carlo_mean"]
+  return row
+
+
+def expand(patterns) -> list:
+  """Run folders from folders and glob patterns, sorted, each once; ValueError naming a pattern that matches none."""
+  found = []
+  for pattern in patterns:
+    matches = sorted(p for p in glob.glob(pattern) if os.path.isdir(p))
+    if not matches:
+      raise ValueError(f"--workdirs: {pattern!r} matches no run folder")
+    found.extend(m for m in matches if m not in found)
+  return found
+
+
+def markdown(rows) -> str:
+  lines = ["| run | atoms / samples per state | critic mean | Monte-Carlo mean | critic CVaR-0.1 (pooled) | "
+           "Monte-Carlo CVaR-0.1 | "
+           "CVaR-0.1 error | mean error |", "|---|---|---|---|---|---|---|---|"]
+  for r in rows:
+    pooled = f"{r['predicted_pooled_cvar']:.2f}" if r["pooled"] else f"<= {r['predicted_cvar']:.2f}"
+    error = f"{r['cvar_error']:+.2f}" if r["pooled"] else f"<= {r['cvar_error']:+.2f}"
+    size = f"{r['atoms']} atoms" if r["atoms"] else f"{r['samples_per_state']} samples"
+    lines.append(f"| {r['run']} | {size} | {r['predicted_mean']:.2f} | {r['monte_carlo_mean']:.2f} | {pooled} | "
+                 f"{r['monte_carlo_cvar']:.2f} | {error} | {r['mean_error']:+.2f} |")
+  return "\n".join(lines) + ("\n\n(start states of the evaluation episodes; Monte-Carlo: the discounted returns "
+                             "with the critic's value past the time limit added; `<=`: the report has only the mean "
+                             "over states of each state's CVaR, an upper bound of the pooled one)\n")
