@@ -88,6 +88,22 @@ def expand(patterns) -> list:
   return found
 
 
+def summary(rows) -> list:
+  """Per (agent, atoms / samples): runs, the CVaR-0.1 error's range and mean, and the gap mean - CVaR-0.1 of the
+  critic (pooled, or its per-state bound) and of the Monte-Carlo returns, each as (low, high)."""
+  out = []
+  for key in sorted({(r["agent"], r["atoms"] or 0, r["samples_per_state"] or 0) for r in rows}):
+    group = [r for r in rows if (r["agent"], r["atoms"] or 0, r["samples_per_state"] or 0) == key]
+    errors = [r["cvar_error"] for r in group]
+    critic_gap = [r["predicted_mean"] - (r["predicted_pooled_cvar"] if r["pooled"] else r["predicted_cvar"])
+                  for r in group]
+    mc_gap = [r["monte_carlo_mean"] - r["monte_carlo_cvar"] for r in group]
+    out.append({"agent": key[0], "size": f"{key[1]} atoms" if key[1] else f"{key[2]} samples", "runs": len(group),
+                "cvar_error": (min(errors), max(errors)), "cvar_error_mean": sum(errors) / len(errors),
+                "critic_gap": (min(critic_gap), max(critic_gap)), "monte_carlo_gap": (min(mc_gap), max(mc_gap))})
+  return out
+
+
 def markdown(rows) -> str:
   lines = ["| run | atoms / samples per state | critic mean | Monte-Carlo mean | critic CVaR-0.1 (pooled) | "
            "Monte-Carlo CVaR-0.1 | "
@@ -98,6 +114,12 @@ def markdown(rows) -> str:
     size = f"{r['atoms']} atoms" if r["atoms"] else f"{r['samples_per_state']} samples"
     lines.append(f"| {r['run']} | {size} | {r['predicted_mean']:.2f} | {r['monte_carlo_mean']:.2f} | {pooled} | "
                  f"{r['monte_carlo_cvar']:.2f} | {error} | {r['mean_error']:+.2f} |")
+  lines += ["", "| agent | atoms / samples per state | runs | CVaR-0.1 error (mean) | critic gap mean - CVaR-0.1 | "
+            "Monte-Carlo gap |", "|---|---|---|---|---|---|"]
+  for g in summary(rows):
+    lines.append(f"| {g['agent']} | {g['size']} | {g['runs']} | {g['cvar_error'][0]:+.2f}..{g['cvar_error'][1]:+.2f} "
+                 f"({g['cvar_error_mean']:+.2f}) | {g['critic_gap'][0]:.2f}-{g['critic_gap'][1]:.2f} | "
+                 f"{g['monte_carlo_gap'][0]:.2f}-{g['monte_carlo_gap'][1]:.2f} |")
   return "\n".join(lines) + ("\n\n(start states of the evaluation episodes; Monte-Carlo: the discounted returns "
                              "with the critic's value past the time limit added; `<=`: the report has only the mean "
                              "over states of each state's CVaR, an upper bound of the pooled one)\n")

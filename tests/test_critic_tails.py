@@ -30,6 +30,9 @@ def test_errors_by_hand_with_and_without_the_pooled_view(tmp_path):
   table = tails.markdown([a, b])
   assert "| a | 101 atoms | 96.00 | 90.50 | 82.00 | 80.50 | +1.50 | +5.50 |" in table
   assert "| b | 51 atoms | 88.00 | 90.00 | <= 64.00 | 82.25 | <= -18.25 | -2.00 |" in table
+  # one group per support; gaps: a 96.0 - 82.0 = 14.0 against 90.5 - 80.5 = 10.0; b 88.0 - 64.0 = 24.0 against 7.75
+  assert "| d4pg | 101 atoms | 1 | +1.50..+1.50 (+1.50) | 14.00-14.00 | 10.00-10.00 |" in table
+  assert "| d4pg | 51 atoms | 1 | -18.25..-18.25 (-18.25) | 24.00-24.00 | 7.75-7.75 |" in table
 
 
 def test_bad_folders_are_named(tmp_path):
