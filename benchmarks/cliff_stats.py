@@ -71,3 +71,35 @@ def markdown(table) -> str:
                  f"{v['return_cvar_0.1'] - m['return_cvar_0.1']:+.1f}; discounted: best mean at "
                  f"{entry['best_discounted_mean']}, best CVaR-0.1 at {entry['best_discounted_cvar']}")
   return "\n".join(lines) + "\n"
+
+
+def held_return_to_go(x: float, prob: float, penalty: float, discount: float = 0.99, agent_steps: int = 250,
+                      action_repeat: int = 2, samples: int = 20_000, seed: int = 0) -> np.ndarray:
+  """Samples [samples] of the discounted return-to-go of a mass held at ``x`` for ``agent_steps`` agent steps.
+
+  What the actor's objective sees at the hold: each agent step earns the sum of its ``action_repeat`` control steps'
+  rewards (the task's reward at x, or ``penalty`` where a slip, of probability ``slip_probability(x)``, replaces it),
+  discounted by ``discount`` per agent step (the recipe: 0.99, action repeat 2, 250 agent steps per episode). The
+  number of slips per agent step is Binomial(action_repeat, p), so a return is
+  ``r(x) action_repeat S - (r(x) - c) sum_k discount^k M_k`` with ``S = sum_k discount^k``.
+  """
+  task = risky.CliffPointMass(prob=prob, penalty=penalty)
+  reward = float(np.clip((x - task.start[0]) / task.reward_span, 0.0, 1.0))
+  p = float(task.slip_probability(x))
+  weights = discount ** np.arange(agent_steps)
+  slips = np.random.default_rng(seed).binomial(action_repeat, p, size=(samples, agent_steps))
+  return reward * action_repeat * weights.sum() - (reward - penalty) * (slips @ weights)
+
+
+def hold_objective_table(holds, rules, level: float = 0.1, **kwargs):
+  """{rule "p0:c": {x: {"mean", "cvar", "slips_per_step"}}}: the mean and CVaR at ``level`` of
+  :func:`held_return_to_go` at each hold (the flatness of the actor's objective around its optimum)."""
+  cvar, table = risk.RiskMeasure("cvar", level), {}
+  for p0, c in rules:
+    rows = {}
+    for x in holds:
+      g = held_return_to_go(x, p0, c, **kwargs)
+      rows[f"{x:g}"] = {"mean": float(g.mean()), "cvar": float(cvar.from_samples(g)),
+                        "slip_probability": float(risky.CliffPointMass(prob=p0, penalty=c).slip_probability(x))}
+    table[f"{p0:g}:{c:g}"] = rows
+  return table

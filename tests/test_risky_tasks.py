@@ -315,3 +315,58 @@ def test_point_mass_cliff_scripted_trade_off():
   assert near["return_mean"] > far["return_mean"] + 5
   assert far["return_cvar_0.1"] > near["return_cvar_0.1"] + 5
   assert far["risk_events_per_episode"] < near["risk_events_per_episode"] - 1
+
+
+def test_point_mass_cliff_steep_is_the_cliff_with_its_own_rule():
+  env = envs.make_environment("point_mass_cliff_steep", seed=0, time_limit=100.0)
+  task = env.task
+  assert (task.prob, task.penalty) == (0.01, -30.0)
+  # p0 ((x - 0.10) / 0.18)^2: at 0.19 0.01 / 4 = 0.0025; 0.01 from 0.28; the reward is the cliff's.
+  for x, expected in [(0.10, 0.0), (0.19, 0.0025), (0.28, 0.01)]:
+    assert task.slip_probability(x) == pytest.approx(expected, abs=1e-12)
+  env.reset()
+  env.physics.named.data.qpos[["root_x", "root_y"]] = (0.015, 0.0)
+  env.physics.forward()
+  assert env.task.get_reward(env.physics) == pytest.approx(0.5, abs=1e-6)
+  # Held at 0.28 for 4000 steps: 40 slips expected (sd 6.3), each worth exactly -30.
+  env.reset()
+
+  def pin(physics):
+    physics.named.data.qpos[["root_x", "root_y"]] = (0.28, 0.0)
+    physics.named.data.qvel[:] = 0.0
+  rewards = _hold(env, pin, 4000)
+  hits = int(np.sum(rewards == -30.0))
+  assert envs.episode_risk_events(env) == hits
+  assert abs(hits - 40) <= _binomial_tolerance(4000, 0.01)
+  assert np.all((rewards == -30.0) | (rewards >= 0.0))
+
+
+def test_held_return_to_go_by_hand():
+  import benchmark_modules  # noqa: E402
+  cliff_stats = benchmark_modules.load("cliff_stats.py", "cliff_stats")
+  # Held at 0.015 (reward 0.5, no slip) for 3 agent steps of 2 control steps, discount 0.5 per agent step:
+  # 2 * 0.5 * (1 + 0.5 + 0.25) = 1.75, every sample.
+  g = cliff_stats.held_return_to_go(0.015, 0.01, -30.0, discount=0.5, agent_steps=3, samples=50)
+  np.testing.assert_allclose(g, 1.75)
+  # At 0.28 with p0 = 1 every control step slips: 2 * -30 * 1.75 = -105.
+  g = cliff_stats.held_return_to_go(0.28, 1.0, -30.0, discount=0.5, agent_steps=3, samples=50)
+  np.testing.assert_allclose(g, -105.0)
+  # At 0.19 with p0 = 1: p = 1/4 per control step, reward (0.19 + 0.25) / 0.53 = 0.8302 otherwise; one agent step
+  # (discount irrelevant): 2 slips w.p. 1/16 (-60), 1 w.p. 6/16 (-29.17), none w.p. 9/16 (1.6604); mean
+  # 2 * (0.75 * 0.8302 + 0.25 * -30) = -13.755.
+  g = cliff_stats.held_return_to_go(0.19, 1.0, -30.0, discount=0.9, agent_steps=1, samples=200_000)
+  assert g.mean() == pytest.approx(-13.755, abs=0.15)
+  assert set(np.round(np.unique(g), 3)) == {-60.0, -29.17, 1.66}
+
+
+def test_steep_cliff_separates_the_objectives_at_the_hold():
+  # benchmarks/results/cliff_objective.md: under the cliff's rule the CVaR-0.1 of the held return-to-go is flat
+  # (121.4-122.9 over x = 0.10-0.18); under the steep rule the tail's best hold is near the hazard's start and the
+  # mean's near 0.20, each well ahead of the other's choice.
+  import benchmark_modules  # noqa: E402
+  cliff_stats = benchmark_modules.load("cliff_stats.py", "cliff_stats")
+  table = cliff_stats.hold_objective_table([0.1, 0.12, 0.2], [(0.015, -15.0), (0.01, -30.0)], samples=5000)
+  flat, steep = table["0.015:-15"], table["0.01:-30"]
+  assert abs(flat["0.12"]["cvar"] - flat["0.2"]["cvar"]) < 5
+  assert steep["0.12"]["cvar"] > steep["0.2"]["cvar"] + 15
+  assert steep["0.2"]["mean"] > steep["0.12"]["mean"] + 8

@@ -32,6 +32,18 @@ Per-step rewards of the Control Suite lie in [0, 1]; the penalties below are siz
   250.4, 2.36 slips per episode), x* = 0.15 the highest CVaR-0.1 (286.2 / 262.9 / 0.35): the tail gains 12.6 for
   3.8% of the mean, and the discounted returns rank them the same way. Other rules: ``benchmarks/results/cliff_rules.md``.
 
+``point_mass_cliff_steep`` (the cliff with a rarer, harsher slip, so that the tail's optimum is sharp):
+  ``point_mass_cliff`` with p0 = 0.01 and the penalty -30. Under the cliff's own rule the actor's objective is flat
+  where it matters: at the states of the hold, the CVaR-0.1 of the discounted return-to-go of a mass held at x
+  (``benchmarks/cliff_objective.py``, ``benchmarks/results/cliff_objective.md``) stays within 121.4-122.9 from
+  x = 0.10 to 0.18 and gains only +5.8 from the mean's best hold (0.22) to its own (0.12), less than a categorical
+  critic's grid error (``benchmarks/categorical_tail.py``: up to 7 on D4PG's default support), so a CVaR actor had
+  little to follow and its hold wandered in training. Under this rule the tail's best hold (0.10) gains +20.1 over
+  the mean's (0.20), and the mean loses 10.9 from 0.20 to 0.12: each objective has a clear optimum, 0.08 apart.
+  Scripted holds over whole episodes (``benchmarks/cliff_scripted.py --rules=0.01:-30``): x* = 0.21 has the highest
+  mean (289.7, CVaR-0.1 224.2, 1.02 slips per episode), x* = 0.12 the highest CVaR-0.1 (273.6 / 258.2 / 0.04): the
+  tail gains 34.0 for 5.5% of the mean.
+
 ``cheetah_run_risky`` / ``walker_run_risky`` (after O-RAAC's Half-Cheetah):
   the task's own reward, except that at every control step with the forward speed above ``v_max`` the reward is
   replaced, with probability p, by the penalty c. The cheetah: ``v_max`` = 3 m/s, p = 0.004, c = -40 (its reward is
@@ -197,6 +209,13 @@ def _point_mass_cliff(seed, task_kwargs):
   return point_mass_cliff_environment(seed, task_kwargs.get("time_limit", 10.0))
 
 
+STEEP_CLIFF_RULE = {"prob": 0.01, "penalty": -30.0}
+
+
+def _point_mass_cliff_steep(seed, task_kwargs):
+  return point_mass_cliff_environment(seed, task_kwargs.get("time_limit", 10.0), **STEEP_CLIFF_RULE)
+
+
 def _cheetah_run_risky(seed, task_kwargs):
   physics = cheetah.Physics.from_xml_string(*cheetah.get_model_and_assets())
   return control.Environment(physics, RiskyCheetah(random=seed), time_limit=task_kwargs.get("time_limit", 10.0))
@@ -212,6 +231,8 @@ RISKY_TASKS = {
     "point_mass_risky": (_point_mass_risky, "point mass crossing a penalty band (p=0.005, -60 per step) or going around it"),
     "point_mass_cliff": (_point_mass_cliff, "point mass holding near the right wall, where it slips "
                          "(-15 with p = 0.015 ((x - 0.1) / 0.18)^2 per step)"),
+    "point_mass_cliff_steep": (_point_mass_cliff_steep, "point_mass_cliff with a rarer, harsher slip "
+                               "(-30 with p = 0.01 ((x - 0.1) / 0.18)^2 per step): a sharp optimum for the tail"),
     "cheetah_run_risky": (_cheetah_run_risky, "cheetah_run; above 3 m/s the reward is -40 with p=0.004"),
     "walker_run_risky": (_walker_run_risky, "walker_run; above 2 m/s the reward is -5 with p=0.05"),
 }
