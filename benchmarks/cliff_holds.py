@@ -1,4 +1,4 @@
-"""Where learned point-mass policies hold on ``point_mass_cliff``: how near the wall, how many slips it costs, and
+"""Where learned point-mass policies hold on ``point_mass_cliff`` (or ``point_mass_cliff_steep``): how near the wall, how many slips it costs, and
 which way the critic's risk measure asks the actor to move there.
 
   python benchmarks/cliff_holds.py --workdirs=runs/risk_tradeoff_cliff/point_mass_cliff_d4pg_neutral_seed0,\
@@ -25,15 +25,15 @@ from absl import app, flags
 import numpy as np
 
 FLAGS = flags.FLAGS
-flags.DEFINE_list("workdirs", [], "Run folders of launch/run.py trained on point_mass_cliff (a fixed level or a "
-                  "range).")
+flags.DEFINE_list("workdirs", [], "Run folders of launch/run.py trained on point_mass_cliff or "
+                  "point_mass_cliff_steep (a fixed level or a range).")
 flags.DEFINE_integer("episodes", 50, "Episodes per run.")
 flags.DEFINE_integer("seed", 4321, "Seed of the start states and the slip draws.")
 flags.DEFINE_list("levels", ["0.1", "0.25", "1"], "Levels at which a conditioned run is evaluated.")
 flags.DEFINE_bool("slopes", True, "Also report the critic's slopes in the x action at the hold states.")
 flags.DEFINE_string("out", "", "Write the summary here as JSON (and a .md table beside it).")
 
-TASK = "point_mass_cliff"
+TASKS = ("point_mass_cliff", "point_mass_cliff_steep")
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from fixed_level_run import open_run  # noqa: E402
 from risky_path_stats import (action_slopes, hold_stats, holds_markdown, rollout,  # noqa: E402
@@ -86,8 +86,8 @@ def main(argv):
   for workdir in FLAGS.workdirs:
     try:
       run = open_run(workdir, FLAGS.seed)
-      if run.task != TASK:
-        raise ValueError(f"{workdir!r} was trained on {run.task!r}; this script reads {TASK!r} runs only")
+      if run.task not in TASKS:
+        raise ValueError(f"{workdir!r} was trained on {run.task!r}; this script reads runs of {' or '.join(TASKS)}")
       conditioned = conditioning.is_conditioned(run.measure)
       levels = [float(x) for x in FLAGS.levels] if conditioned else [None]
       for level in levels:

@@ -8,6 +8,7 @@
 # Environment:
 #   LEARNING_RUNS   the sweep folder (default runs/learning)
 #   LEARNING_STEPS  frames per run (default 100000); 250000 extends finished 100k runs from their last checkpoint
+#   LEARNING_CPU    pin the runs to this core (two queues on two cores: LEARNING_CPU=0 and 1, 1.18x their frames/s)
 #   LEARNING_FLAGS  more launch/run.py flags, after the queue's own (so they win), e.g. the ablation's
 #                   "--action_repeat=1" or "--config=network=mlp"; give the same ones again when a queue resumes
 set -euo pipefail
@@ -20,7 +21,12 @@ agent="$1" seed="$2"
 runs="${LEARNING_RUNS:-runs/learning}" num_steps="${LEARNING_STEPS:-100000}"
 read -r -a extra <<< "${LEARNING_FLAGS:-}"
 shift 2
-export XLA_FLAGS="--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+export XLA_FLAGS="--xla_cpu_multi_thread_eigen=false"
+# LEARNING_CPU: pin the queue's runs to that core (one queue per core; sdpg_control/experiments/cores.py)
+pin=()
+if [ -n "${LEARNING_CPU:-}" ]; then
+  pin=(taskset -c "${LEARNING_CPU}")
+fi
 export MUJOCO_GL=disable JAX_PLATFORMS=cpu
 for task in "$@"; do
   workdir="${runs}/${task}/${agent}_neutral_seed${seed}"
@@ -44,7 +50,7 @@ print(state)' "${workdir}" "${num_steps}")"
     resume=(--resume)
   fi
   echo "$(date -u +%FT%TZ) start ${workdir} ${resume[*]} ${extra[*]}"
-  .venv/bin/python launch/run.py --task="${task}" --agent="${agent}" --risk=neutral --seed="${seed}" \
+  "${pin[@]}" .venv/bin/python launch/run.py --task="${task}" --agent="${agent}" --risk=neutral --seed="${seed}" \
     --preset=control --num_steps="${num_steps}" --eval_every=10000 --eval_episodes=10 --checkpoint_every=10000 \
     --workdir="${workdir}" "${resume[@]}" "${extra[@]}"
   echo "$(date -u +%FT%TZ) done ${workdir}"

@@ -1,6 +1,6 @@
 """The D4PG critic loss with its gradient, alone: rlax's categorical projection against two uniform-support variants.
 
-  XLA_FLAGS="--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1" python benchmarks/projection_alone.py
+  taskset -c 0 python benchmarks/projection_alone.py
 
 Batch 256, 51 atoms on [-150, 250]; prints each variant's loss and its largest gradient difference from rlax, then
 3 rounds of 200 jitted calls each (us per call). ``scatter`` is the variant tried in the whole update

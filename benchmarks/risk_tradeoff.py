@@ -35,7 +35,7 @@ Issue 17's comparison:
 
 Resumable: a run with a final ``eval_report.json`` of the requested length is not trained again, one with
 checkpoints is resumed (``--resume``), one that died before its first checkpoint is started over, and an evaluation
-already written is reused. Runs go ``--jobs`` at a time.
+already written is reused. Runs go ``--jobs`` at a time, each pinned to its own core (``--pin``).
 The earlier SDPG-only result (before the recipe) is in ``benchmarks/results/risk_tradeoff_before_recipe/``.
 """
 import concurrent.futures
@@ -50,7 +50,7 @@ import time
 import numpy as np
 from absl import app, flags
 
-from sdpg_control.experiments import sweep
+from sdpg_control.experiments import cores, sweep
 
 from tradeoff_stats import (collect, compare, comparison_markdown, conditioned_markdown,  # noqa: E402
                             conditioned_vs_fixed, is_range, level_curves, level_spec, per_task, read_csv,
@@ -71,6 +71,8 @@ flags.DEFINE_string("sdpg_config", "", "SDPG config overrides (launch/run.py --c
 flags.DEFINE_string("d4pg_config", "", "D4PG config overrides; empty: the recipe.")
 flags.DEFINE_list("levels", ["0.1", "0.25", "1"], "Levels at which a risk range's conditioned actor is evaluated.")
 flags.DEFINE_integer("jobs", 2, "Runs at a time.")
+flags.DEFINE_bool("pin", True, "Pin each of the --jobs runs to its own core (when 2 <= --jobs <= the cores; "
+                  "sdpg_control/experiments/cores.py: 1.18x the frames/s of two free runs on 2 cores).")
 flags.DEFINE_integer("bootstrap", 10000, "Bootstrap resamples of the seeds for the comparison's intervals.")
 flags.DEFINE_list("runs", ["runs/risk_tradeoff_recipe"], "Where the run folders go: one folder, or one per task "
                   "(to collect tasks trained in separate sweeps into one comparison).")
@@ -88,8 +90,18 @@ def run_name(task, agent, risk_spec, seed):
   return f"{task}_{agent}_{risk_spec}_seed{seed}"
 
 
-def train_and_evaluate(task, agent, risk_spec, seed, num_steps, runs, log):
-  """Trains (or resumes) one run in the folder ``runs`` and evaluates it; returns its run folder."""
+def train_and_evaluate(task, agent, risk_spec, seed, num_steps, runs, log, pool=None):
+  """Trains (or resumes) one run in the folder ``runs`` and evaluates it, on a core of ``pool`` (a
+  ``cores.CorePool``; None: not pinned); returns its run folder."""
+  if pool is not None:
+    with pool.core() as core:
+      return _train_and_evaluate(task, agent, risk_spec, seed, num_steps, runs,
+                                 lambda message: log(message if core is None else f"[core {core}] {message}"),
+                                 cores.preexec(core))
+  return _train_and_evaluate(task, agent, risk_spec, seed, num_steps, runs, log, None)
+
+
+def _train_and_evaluate(task, agent, risk_spec, seed, num_steps, runs, log, preexec_fn):
   name = run_name(task, agent, risk_spec, seed)
   workdir = os.path.join(runs, name)
   python = sys.executable
@@ -108,7 +120,7 @@ def train_and_evaluate(task, agent, risk_spec, seed, num_steps, runs, log):
       command += [f"--{name}={value}" for name, value in arm_flags.items()]
     log(" ".join(command))
     with open(os.path.join(runs, name + ".log"), "a") as out:
-      subprocess.run(command, check=True, stdout=out, stderr=subprocess.STDOUT)
+      subprocess.run(command, check=True, stdout=out, stderr=subprocess.STDOUT, preexec_fn=preexec_fn)
   report_path = os.path.join(workdir, "evaluation", "report.json")
   fresh = os.path.exists(report_path) and os.path.getmtime(report_path) >= os.path.getmtime(
       os.path.join(workdir, "eval_report.json"))
@@ -128,7 +140,7 @@ def train_and_evaluate(task, agent, risk_spec, seed, num_steps, runs, log):
                 if is_range(risk_spec) else ["--risk=cvar0.1"])
     log(" ".join(command))
     with open(os.path.join(runs, name + ".log"), "a") as out:
-      subprocess.run(command, check=True, stdout=out, stderr=subprocess.STDOUT)
+      subprocess.run(command, check=True, stdout=out, stderr=subprocess.STDOUT, preexec_fn=preexec_fn)
   return workdir
 
 
@@ -281,7 +293,8 @@ def main(argv):
           for task, n, runs in zip(FLAGS.tasks, steps, folders) for agent in FLAGS.agents for risk_spec in FLAGS.risks]
   done = {}
   with concurrent.futures.ThreadPoolExecutor(FLAGS.jobs) as pool:
-    futures = {pool.submit(train_and_evaluate, *job, log): job for job in jobs}
+    cpus = cores.CorePool(FLAGS.jobs) if FLAGS.pin else None
+    futures = {pool.submit(train_and_evaluate, *job, log, cpus): job for job in jobs}
     for future in concurrent.futures.as_completed(futures):
       job = futures[future]
       try:

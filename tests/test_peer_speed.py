@@ -29,5 +29,5 @@ print(json.dumps([m.known("d4pg_d2_t1"), m.known("sbx_td3_t1"), m.known("d4pg_t2
   known_d2, known_sbx, known_bad, flags_t1, flags_default = json.loads(result.stdout.strip().splitlines()[-1])
   assert (known_d2, known_sbx, known_bad) == (True, True, False)
   # the caller's own flags kept, the single-thread ones appended; untouched without _t1
-  assert flags_t1 == ("--xla_dump_to=/nowhere --xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1")
+  assert flags_t1 == "--xla_dump_to=/nowhere --xla_cpu_multi_thread_eigen=false"
   assert flags_default == "--xla_dump_to=/nowhere"

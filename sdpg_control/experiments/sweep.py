@@ -28,9 +28,11 @@ from sdpg_control.experiments import local_ray
 from sdpg_control.experiments.builder import AgentBuilder
 from sdpg_control.experiments.config import ExperimentConfig
 
-# One XLA thread per trial: a trial is given one CPU, and XLA's default thread pool would use every core.
-SINGLE_THREAD_ENV = {"XLA_FLAGS": "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1",
-                     "MUJOCO_GL": "disable", "JAX_PLATFORMS": "cpu"}
+# The environment of a trial. XLA's single-thread flag is kept, but in jax 0.10 it does not bound the process's
+# threads: only its CPU affinity does (``cores``; the launchers that run one process per core pin them). XLA reads
+# its flags up to the first token that is not a ``--flag``, so nothing else belongs in this string (the
+# ``intra_op_parallelism_threads=1`` once here, a TensorFlow option, silently dropped every XLA flag after it).
+SINGLE_THREAD_ENV = {"XLA_FLAGS": "--xla_cpu_multi_thread_eigen=false", "MUJOCO_GL": "disable", "JAX_PLATFORMS": "cpu"}
 
 
 @dataclasses.dataclass(frozen=True)
