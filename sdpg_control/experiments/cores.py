@@ -9,9 +9,13 @@ maintainers give for bounding a process's threads (jax-ml/jax#1539); it must hap
 so a child process is pinned at its start (``preexec``) or from the shell (``taskset -c N``).
 """
 import contextlib
+import fcntl
 import os
 import queue
-from typing import Callable, Iterator, Optional
+import tempfile
+from typing import Callable, Iterator, Optional, Sequence
+
+LOCK_DIR = os.path.join(tempfile.gettempdir(), "sdpg_control_cores")
 
 
 def available_cores() -> list[int]:
@@ -48,3 +52,45 @@ class CorePool:
       yield core
     finally:
       self._free.put(core)
+
+
+@contextlib.contextmanager
+def claimed_core(lock_dir: str = LOCK_DIR, cores: Optional[Sequence[int]] = None,
+                 pin: bool = True) -> Iterator[Optional[int]]:
+  """Claims a core no other process on this machine holds (an exclusive ``flock`` on ``lock_dir/core<N>.lock``) and
+  pins this process to it for the block, then restores its affinity; yields None, unpinned, when every core is held.
+
+  For processes started by something that cannot pin them (the Ray workers of ``sweep.run_sweep``). A process that
+  dies lets its lock go with it. Pinning a process whose XLA backend already started bounds its threads just the
+  same (they inherit nothing; they are moved).
+  """
+  cores = available_cores() if cores is None else list(cores)
+  os.makedirs(lock_dir, exist_ok=True)
+  for core in cores:
+    handle = open(os.path.join(lock_dir, f"core{core}.lock"), "a")
+    try:
+      fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+      handle.close()
+      continue
+    before = os.sched_getaffinity(0) if pin else None
+    try:
+      if pin:
+        _pin_all_threads({core})
+      yield core
+    finally:
+      if pin:
+        _pin_all_threads(before)
+      fcntl.flock(handle, fcntl.LOCK_UN)
+      handle.close()
+    return
+  yield None
+
+
+def _pin_all_threads(allowed) -> None:
+  """Sets the affinity of every thread of this process (``sched_setaffinity(0)`` moves the calling thread only)."""
+  for tid in os.listdir(f"/proc/{os.getpid()}/task"):
+    try:
+      os.sched_setaffinity(int(tid), allowed)
+    except (ProcessLookupError, OSError):
+      pass   # a thread that ended meanwhile

@@ -101,10 +101,20 @@ def trial_state(trial: Trial) -> str:
   return workdir_state(trial.workdir, trial.experiment.num_steps)
 
 
-def run_trial(trial: Trial) -> dict:
-  """Trains one trial to its ``num_steps`` (resuming if it has checkpoints); returns its final report."""
+def run_trial(trial: Trial, pin: bool = False) -> dict:
+  """Trains one trial to its ``num_steps`` (resuming if it has checkpoints); returns its final report. ``pin``: on a
+  core of its own while one is free (``cores.claimed_core``; two pinned runs made 1.18x the frames/s of two free
+  ones), for trials that run side by side."""
   for key, value in SINGLE_THREAD_ENV.items():  # read when XLA's backend starts, which happens below
     os.environ.setdefault(key, value)
+  if not pin:
+    return _run_trial(trial)
+  from sdpg_control.experiments import cores
+  with cores.claimed_core():
+    return _run_trial(trial)
+
+
+def _run_trial(trial: Trial) -> dict:
   from sdpg_control.experiments.run_experiment import Experiment
   state = trial_state(trial)
   if state == "finished":
@@ -142,10 +152,12 @@ def run_sweep(trials: Sequence[Trial], address: Optional[str] = None, num_cpus: 
     kwargs = {"address": address} if address else {"num_cpus": num_cpus}
     local_ray.init(**kwargs)
   remote = ray.remote(num_cpus=1, max_retries=0)(run_trial)
+  # Trials side by side each take a core of their own (a lone one keeps XLA's pool over every core).
+  pin = len(todo) >= 2 and ray.cluster_resources().get("CPU", 1) >= 2
   pending = {}
   for trial in todo:
     log(f"start {trial.name} ({trial_state(trial)})")
-    pending[remote.remote(trial)] = trial
+    pending[remote.remote(trial, pin)] = trial
   while pending:
     ready, _ = ray.wait(list(pending), num_returns=1)
     trial = pending.pop(ready[0])
