@@ -144,6 +144,19 @@ def _train_and_evaluate(task, agent, risk_spec, seed, num_steps, runs, log, pree
   return workdir
 
 
+def archive(job, workdir):
+  """Copies one finished run's small files (no checkpoints) to ``--out``/runs/<run name>/, so that a sweep cut off
+  later keeps what it finished."""
+  task, agent, risk_spec, seed, _, _ = job
+  target = os.path.join(FLAGS.out, "runs", run_name(task, agent, risk_spec, seed))
+  os.makedirs(os.path.join(target, "evaluation"), exist_ok=True)
+  for name in ["config.json", "train.csv", "eval.csv", "learner.csv", "eval_report.json",
+               os.path.join("evaluation", "report.json")] + ([os.path.join("evaluation", "risk_levels.csv")]
+                                                             if is_range(risk_spec) else []):
+    if os.path.exists(os.path.join(workdir, name)):   # learner.csv only once a row was due
+      shutil.copyfile(os.path.join(workdir, name), os.path.join(target, name))
+
+
 def late_markdown(late, comparison) -> str:
   """late.md: the window, then the late comparison's table (comparison.md's columns)."""
   windows = sorted({(r["from_frames"], r["to_frames"], r["evaluations"]) for r in late})
@@ -299,6 +312,8 @@ def main(argv):
       job = futures[future]
       try:
         done[job] = future.result()
+        if os.path.exists(os.path.join(done[job], "evaluation", "report.json")):
+          archive(job, done[job])   # now, not only at the end: a sweep cut off keeps its finished runs
         log(f"done {run_name(*job[:4])}")
       except subprocess.CalledProcessError as e:
         log(f"FAILED {run_name(*job[:4])}: {e} (see {job[5]}/{run_name(*job[:4])}.log)")
@@ -310,13 +325,7 @@ def main(argv):
     workdir = done[job]
     rows.extend(collect(task, agent, risk_spec, seed, workdir))
     late.extend(late_rows(task, agent, risk_spec, seed, workdir, FLAGS.late_from))
-    target = os.path.join(FLAGS.out, "runs", run_name(task, agent, risk_spec, seed))
-    os.makedirs(os.path.join(target, "evaluation"), exist_ok=True)
-    for name in ["config.json", "train.csv", "eval.csv", "learner.csv", "eval_report.json",
-                 os.path.join("evaluation", "report.json")] + ([os.path.join("evaluation", "risk_levels.csv")]
-                                                               if is_range(risk_spec) else []):
-      if os.path.exists(os.path.join(workdir, name)):   # learner.csv only once a row was due
-        shutil.copyfile(os.path.join(workdir, name), os.path.join(target, name))
+    archive(job, workdir)
   if not rows:
     log("no finished runs")
     return

@@ -232,6 +232,9 @@ def test_collecting_archived_runs_writes_the_final_and_the_late_comparison(tmp_p
   result = collect()
   assert result.returncode == 0, result.stderr[-3000:]
   assert "launch/run.py" not in result.stdout and "launch/evaluate.py" not in result.stdout
+  for name in names:   # each finished run archived (its small files; no checkpoints)
+    assert (out / "runs" / name / "evaluation" / "report.json").exists()
+    assert not (out / "runs" / name / "checkpoints").exists()
   stats = load_module()
   late = stats.read_csv(out / "late.csv")
   expected = stats.compare([row for (r, s), name in zip(arms, names) for row in stats.late_rows(
