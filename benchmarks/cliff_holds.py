@@ -31,13 +31,16 @@ flags.DEFINE_integer("episodes", 50, "Episodes per run.")
 flags.DEFINE_integer("seed", 4321, "Seed of the start states and the slip draws.")
 flags.DEFINE_list("levels", ["0.1", "0.25", "1"], "Levels at which a conditioned run is evaluated.")
 flags.DEFINE_bool("slopes", True, "Also report the critic's slopes in the x action at the hold states.")
+flags.DEFINE_list("gap_offsets", [], "Also report the critic's gap mean - CVaR-0.1 at the hold states with the x "
+                  "action moved by each of these offsets (e.g. -0.3,-0.15,0,0.15,0.3; "
+                  "risky_path_stats.tail_gap_profile); empty: not reported.")
 flags.DEFINE_string("out", "", "Write the summary here as JSON (and a .md table beside it).")
 
 TASKS = ("point_mass_cliff", "point_mass_cliff_steep")
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from fixed_level_run import open_run  # noqa: E402
 from risky_path_stats import (action_slopes, hold_stats, holds_markdown, rollout,  # noqa: E402
-                              summarise_holds)
+                              summarise_holds, tail_gap_profile)
 
 
 def late(observations):
@@ -71,8 +74,12 @@ def slopes_at(run, policy, params, critic_params, states, measure, where):
   actions = np.asarray(jax.vmap(lambda o: policy(params, jax.random.PRNGKey(0), o))(states))
   distribution_at = lambda o, a: run.builder.return_distribution(run.spec, critic_params, o, a, seed=0)
   slopes = action_slopes(distribution_at, states, actions, {"measure": measure, "mean": risk.parse("neutral")})
-  return {f"action_x_{where}": float(actions[:, 0].mean()), f"slope_measure_{where}": slopes["measure"],
-          f"slope_mean_{where}": slopes["mean"]}
+  row = {f"action_x_{where}": float(actions[:, 0].mean()), f"slope_measure_{where}": slopes["measure"],
+         f"slope_mean_{where}": slopes["mean"]}
+  if FLAGS.gap_offsets and where == "own":
+    profile = tail_gap_profile(distribution_at, states, actions, [float(v) for v in FLAGS.gap_offsets])
+    row["tail_gap_by_offset"] = {f"{k:+g}": v for k, v in profile.items()}
+  return row
 
 
 def main(argv):
@@ -111,6 +118,12 @@ def main(argv):
       rows.append(row)
       print(holds_markdown(rows[-1:]).splitlines()[-1], flush=True)
   text = holds_markdown(rows)
+  if any("tail_gap_by_offset" in row for row in rows):
+    offsets = list(next(r for r in rows if "tail_gap_by_offset" in r)["tail_gap_by_offset"])
+    text += ("\nThe critic's mean - CVaR-0.1 at the hold states, the x action moved by each offset:\n\n| run | "
+             + " | ".join(offsets) + " |\n|" + "---|" * (len(offsets) + 1) + "\n")
+    text += "".join(f"| {r['run']} | " + " | ".join(f"{r['tail_gap_by_offset'][k]:.2f}" for k in offsets) + " |\n"
+                    for r in rows if "tail_gap_by_offset" in r)
   print(text)
   if FLAGS.out:
     os.makedirs(os.path.dirname(FLAGS.out) or ".", exist_ok=True)

@@ -131,3 +131,20 @@ def action_slopes(distribution_at, observations, actions, measures, step=0.05, c
   hi, lo = distribution_at(observations, up), distribution_at(observations, down)
   return {name: float(np.mean((measure_of(hi, m) - measure_of(lo, m)) / np.maximum(width, 1e-6)))
           for name, m in measures.items()}
+
+
+def tail_gap_profile(distribution_at, observations, actions, offsets, level=0.1, component=0):
+  """How wide the critic believes the return is around the policy's action: {offset: mean over the B states of
+  mean - CVaR_level of the critic at the action with ``component`` moved by ``offset``} (clipped to [-1, 1]).
+
+  On ``point_mass_cliff`` the true gap grows towards the wall (positive offsets); a gap that is smallest at offset 0
+  whatever the direction says the risk-averse actor sits where its critic is narrow, not where the task is safe."""
+  import risk
+  mean, cvar = risk.parse("neutral"), risk.RiskMeasure("cvar", float(level))
+  profile = {}
+  for offset in offsets:
+    a = np.asarray(actions, np.float32).copy()
+    a[:, component] = np.clip(a[:, component] + offset, -1.0, 1.0)
+    distribution = distribution_at(observations, a)
+    profile[float(offset)] = float(np.mean(measure_of(distribution, mean) - measure_of(distribution, cvar)))
+  return profile

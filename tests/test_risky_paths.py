@@ -77,3 +77,20 @@ def test_action_slopes_by_hand():
          "action_x_own": 0.5, "slope_measure_own": -0.25, "slope_mean_own": 0.0}
   table = module.holds_markdown([row, {"run": "s", **{k: v for k, v in row.items() if k != "slope_mean_own"}}])
   assert "| 0.500 | -0.25 | 0.00 |" in table and "| 0.500 | -0.25 | - |" in table
+
+
+def test_tail_gap_profile_by_hand():
+  module = load_module()
+  from sdpg_control.experiments.builder import ReturnDistribution
+
+  # Samples a_x * (-10, 0, 0, 0, 0, 0, 0, 0, 0, +10) at each state: mean 0; CVaR-0.1 of 10 samples is the lowest
+  # one, -10 |a_x|, so the gap mean - CVaR is 10 |a_x|. Actions x 0.2 and 0.4; offsets -0.2, 0, +0.8 move them to
+  # (0, 0.2), (0.2, 0.4), (1.0 clipped from 1.0, 1.0 clipped from 1.2): gaps 10 (0 + 0.2) / 2 = 1, 10 (0.2 + 0.4) / 2
+  # = 3, 10 (1 + 1) / 2 = 10.
+  spread = np.array([[-10.0] + [0.0] * 8 + [10.0]])
+  at = lambda o, a: ReturnDistribution(samples=np.abs(a[:, :1]) * spread)
+  o = np.zeros((2, 3), np.float32)
+  a = np.array([[0.2, 0.0], [0.4, 0.0]], np.float32)
+  profile = module.tail_gap_profile(at, o, a, [-0.2, 0.0, 0.8])
+  assert list(profile) == [-0.2, 0.0, 0.8]
+  assert np.allclose(list(profile.values()), [1.0, 3.0, 10.0], atol=1e-5)
