@@ -9,10 +9,11 @@ from sdpg_control.testing import fakes
 
 
 def test_every_control_suite_task_is_registered():
-  # dm_control 1.0.52: 51 Control Suite tasks; with this toolkit's 4 risky variants, the 55 task names.
+  # dm_control 1.0.52: 51 Control Suite tasks; with this toolkit's 5 risky variants (point_mass_risky,
+  # point_mass_cliff, point_mass_cliff_steep, cheetah_run_risky, walker_run_risky), the 56 task names.
   from dm_control import suite
   assert len(suite.ALL_TASKS) == 51
-  assert {f"{d}_{t}" for d, t in suite.ALL_TASKS} <= set(envs.all_tasks()) and len(envs.all_tasks()) == 55
+  assert {f"{d}_{t}" for d, t in suite.ALL_TASKS} <= set(envs.all_tasks()) and len(envs.all_tasks()) == 56
 
 
 @pytest.mark.parametrize("task", envs.all_tasks())
