@@ -325,7 +325,6 @@ def main(argv):
     workdir = done[job]
     rows.extend(collect(task, agent, risk_spec, seed, workdir))
     late.extend(late_rows(task, agent, risk_spec, seed, workdir, FLAGS.late_from))
-    archive(job, workdir)
   if not rows:
     log("no finished runs")
     return
