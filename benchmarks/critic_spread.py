@@ -6,8 +6,9 @@
 Per run, averaged over the last ``--last`` logged rows (each row is one update's replay batch): ``z_std``, the
 critic's per-state spread (SDPG: the std of each state's generated samples, averaged over the batch; D4PG does not
 log it), and ``q_mean - q_risk``, the gap between the critic's mean and the actor's risk measure at the policy's
-action (0 for a neutral actor). A risk-averse actor whose critic's spread shrinks while its neutral twin's does not
-is an actor that found where its critic is narrow, not where the task is safe.
+action (0 for a neutral actor). A risk-averse actor whose critic's spread stays far below its neutral twin's has
+no tail to act on: its measure's gradient is nearly its mean's (why the spread stays small is a separate question;
+``cliff_holds.py --gap_offsets`` checks whether it is local to the policy's action).
 """
 import glob
 import os
