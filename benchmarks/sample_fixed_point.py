@@ -1,0 +1,83 @@
+"""Why SDPG's critic misses a rare penalty: the fixed point of its projected Bellman operator, exactly, on the chain.
+
+  python benchmarks/sample_fixed_point.py --holds=0.15,0.2 --n_steps=3,5 --num_samples=51,101,201 \
+      --out=benchmarks/results/sample_fixed_point.json
+
+SDPG's critic puts its n samples at the quantile levels of their ranks, ``tau_i = (2i - 1) / (2n)``, and the
+quantile (Huber) loss moves each to the quantile of its target at that level. A slip whose probability within one
+n-step transition is below the lowest level, ``1 / (2n)``, is then invisible: the target's lowest quantile is the
+no-slip value, the critic stays a point there, and so it stays (the projected operator is a contraction, so that
+point is its only fixed point; Dabney et al. 2018). On the steep cliff's one-state chain of a mass held at x
+(``tail_chain_stats.chain_at``; the recipe's discount 0.99, action repeat 2) this prints, per hold, n-step and sample
+count, the slip probability per transition against 1 / (2n), the fixed point's mean and CVaR-0.1 (the risk
+package's sample CVaR) and the truth's (Monte-Carlo). ``--kappas``: the Huber thresholds of the loss (0: the
+quantile loss; SDPG's default is 1, computed for the smallest sample count only, as it is slow). No learning, no
+network: seconds.
+"""
+import json
+import os
+import sys
+import time
+
+from absl import app, flags
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+from tail_chain_stats import chain_at, cvar, n_step_reward_law, sample_fixed_point, true_returns  # noqa: E402
+
+FLAGS = flags.FLAGS
+flags.DEFINE_list("holds", ["0.15", "0.2"], "Hold positions x on the steep cliff.")
+flags.DEFINE_list("n_steps", ["3", "5"], "n-step returns (the recipe: 3).")
+flags.DEFINE_list("num_samples", ["51", "101", "201"], "Critic sample counts (the recipe: 51).")
+flags.DEFINE_list("kappas", ["0", "1"], "Huber thresholds; kappa > 0 only at the smallest sample count.")
+flags.DEFINE_integer("episodes", 100000, "Monte-Carlo episodes of the truth.")
+flags.DEFINE_string("out", "", "JSON output (a .md table beside it).")
+
+FRAMES, GAMMA = 2, 0.99   # the recipe's action repeat and discount per agent step
+
+
+def main(argv):
+  del argv
+  import risk
+  measure = risk.parse("cvar0.1")
+  rows = []
+  smallest = min(int(n) for n in FLAGS.num_samples)
+  for hold in (float(x) for x in FLAGS.holds):
+    chain = chain_at(hold, FRAMES, GAMMA)
+    truth = true_returns(chain, np.random.default_rng(0), FLAGS.episodes, horizon=1500)
+    for n_step in (int(k) for k in FLAGS.n_steps):
+      values, probs = n_step_reward_law(chain, n_step)
+      p_transition = 1.0 - float(probs[-1])   # the highest value is the one without a slip
+      for n in (int(k) for k in FLAGS.num_samples):
+        for kappa in (float(k) for k in FLAGS.kappas):
+          if kappa > 0 and n != smallest:
+            continue
+          z = sample_fixed_point(chain, n_step, n, kappa)
+          rows.append({"hold": hold, "slip_p_per_frame": chain.p, "n_step": n_step, "num_samples": n,
+                       "kappa": kappa, "slip_p_per_transition": p_transition, "lowest_level": 1.0 / (2 * n),
+                       "fixed_point_mean": float(z.mean()),
+                       "fixed_point_cvar_0.1": float(measure.from_samples(z[None])[0]),
+                       "no_slip_value": FRAMES * chain.reward / (1 - GAMMA),
+                       "true_mean": float(truth.mean()), "true_cvar_0.1": cvar(truth, 0.1)})
+          r = rows[-1]
+          print(f"x={hold} n_step={n_step} n={n} kappa={kappa}: p/transition {p_transition:.4f} vs 1/(2n) "
+                f"{r['lowest_level']:.4f}; fixed point {r['fixed_point_mean']:.2f} / {r['fixed_point_cvar_0.1']:.2f}, "
+                f"truth {r['true_mean']:.2f} / {r['true_cvar_0.1']:.2f}", flush=True)
+  lines = ["| hold x | n-step | samples n | Huber kappa | slip p per transition | 1 / (2n) | fixed point: mean / "
+           "CVaR-0.1 | truth: mean / CVaR-0.1 |", "|---|---|---|---|---|---|---|---|"]
+  for r in rows:
+    lines.append(f"| {r['hold']} | {r['n_step']} | {r['num_samples']} | {r['kappa']:g} | "
+                 f"{r['slip_p_per_transition']:.4f} | {r['lowest_level']:.4f} | {r['fixed_point_mean']:.2f} / "
+                 f"{r['fixed_point_cvar_0.1']:.2f} | {r['true_mean']:.2f} / {r['true_cvar_0.1']:.2f} |")
+  text = "\n".join(lines) + "\n"
+  print(text)
+  if FLAGS.out:
+    from sdpg_control.experiments import sweep
+    sweep.atomic_write(FLAGS.out, json.dumps({"command": "python " + " ".join(sys.argv),
+                                              "date": time.strftime("%Y-%m-%d"), "rows": rows}, indent=2))
+    sweep.atomic_write(os.path.splitext(FLAGS.out)[0] + ".md", text)
+
+
+if __name__ == "__main__":
+  app.run(main)

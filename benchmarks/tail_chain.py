@@ -1,0 +1,117 @@
+"""Can each agent's critic learn a rare penalty's tail, with the actor out of the picture?
+
+  python benchmarks/tail_chain.py --agents=d4pg,sdpg --holds=0.15 --updates=20000 \
+      --out=benchmarks/results/tail_chain.json
+
+A mass held still at x on ``point_mass_cliff_steep`` earns ``clip((x + 0.25) / 0.53, 0, 1)`` per frame and slips
+(-30 instead) with probability ``0.01 ((x - 0.10) / 0.18)^2`` per frame; the slip neither moves nor ends anything.
+That is a one-state chain (``tail_chain_stats.Chain``), whose discounted return distribution is known by
+Monte-Carlo. Each agent's learner, at the recipe (batch 256, its n-step, discount and target rate), is trained on
+n-step transitions of the chain only: one fixed observation, uniformly random actions (which change nothing), no
+environment and no actor in the loop (the actor's updates change only its own parameters, and the critic's target
+here does not depend on the action). Every ``--every`` updates the critic's distribution at that observation is read
+at ``--actions`` random actions and pooled: its mean and CVaR-0.1 against the truth's. A critic whose CVaR-0.1
+stays above the truth's once its mean has converged cannot represent or propagate the tail, whatever the actor does.
+"""
+import json
+import os
+import sys
+import time
+
+from absl import app, flags
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+from tail_chain_stats import Chain, chain_at, cvar, n_step_batch, true_returns  # noqa: E402,F401
+
+FLAGS = flags.FLAGS
+flags.DEFINE_list("agents", ["d4pg", "sdpg"], "Agents (recipe presets).")
+flags.DEFINE_list("holds", ["0.15"], "Hold positions x on the steep cliff.")
+flags.DEFINE_integer("updates", 20000, "Critic updates per agent and hold.")
+flags.DEFINE_integer("every", 2000, "Updates between readings.")
+flags.DEFINE_integer("actions", 64, "Random actions the critic is read at (pooled).")
+flags.DEFINE_integer("episodes", 100000, "Monte-Carlo episodes of the truth.")
+flags.DEFINE_integer("seed", 0, "Seed.")
+flags.DEFINE_string("out", "", "JSON output (a .md table beside it).")
+
+ALPHA = 0.1
+FRAMES = 2   # frames per agent step: the recipe's action repeat (sdpg_control.experiments.config)
+
+
+def run(agent: str, chain: Chain, rng) -> list:
+  import jax
+  from dm_env import specs as dm_specs
+  import agents
+  import risk
+  from sdpg_control import specs, types
+  from sdpg_control import evaluation
+
+  config = agents.PRESETS[agent]["control"]
+  spec = specs.EnvironmentSpec(
+      observations=dm_specs.Array((4,), np.float32),
+      actions=dm_specs.BoundedArray((2,), np.float32, -1.0, 1.0),
+      rewards=dm_specs.Array((), np.float32), discounts=dm_specs.BoundedArray((), np.float32, 0.0, 1.0))
+  o_star = np.array([0.15, 0.0, 0.0, 0.0], np.float32)   # position, velocity: held still
+  batch = config.batch_size
+
+  def sample():
+    r, d = n_step_batch(chain, rng, batch, config.n_step)
+    o = np.repeat(o_star[None], batch, axis=0)
+    a = rng.uniform(-1, 1, size=(batch, 2)).astype(np.float32)
+    return jax.device_put(types.Transition(observation=o, action=a, reward=r, discount=d, next_observation=o))
+
+  builder = agents.make_builder(agent, config)
+  learner = builder.make_learner(spec, risk.parse("neutral"), seed=0, sample=sample)
+  measure = risk.parse(f"cvar{ALPHA}")
+  o_read = np.repeat(o_star[None], FLAGS.actions, axis=0)
+  a_read = rng.uniform(-1, 1, size=(FLAGS.actions, 2)).astype(np.float32)
+  readings, start = [], time.perf_counter()
+  for k in range(1, FLAGS.updates + 1):
+    learner.step()
+    if k % FLAGS.every == 0:
+      dist = builder.return_distribution(spec, learner.state.critic_params, o_read, a_read, seed=k)
+      values, weights = evaluation.pooled_prediction(dist)
+      readings.append({"updates": k, "mean": float(np.asarray(values, np.float64) @ np.asarray(weights, np.float64)), "cvar_0.1": float(evaluation.pooled_view(dist, measure)),
+                       "seconds": time.perf_counter() - start})
+      print(f"{agent} p={chain.p:.5f} {k}: mean {readings[-1]['mean']:.2f} CVaR-0.1 {readings[-1]['cvar_0.1']:.2f}",
+            flush=True)
+  return readings
+
+
+def markdown(results: list) -> str:
+  lines = ["| agent | hold x | slip p per frame | truth: mean / CVaR-0.1 | critic at the end: mean / CVaR-0.1 | "
+           "CVaR-0.1 error | readings (updates: CVaR-0.1) |", "|---|---|---|---|---|---|---|"]
+  for r in results:
+    last = r["readings"][-1]
+    trail = ", ".join(f"{x['updates'] // 1000}k: {x['cvar_0.1']:.1f}" for x in r["readings"])
+    lines.append(f"| {r['agent']} | {r['hold']} | {r['p']:.5f} | {r['true_mean']:.2f} / {r['true_cvar_0.1']:.2f} | "
+                 f"{last['mean']:.2f} / {last['cvar_0.1']:.2f} | {last['cvar_0.1'] - r['true_cvar_0.1']:+.2f} | "
+                 f"{trail} |")
+  return "\n".join(lines) + "\n"
+
+
+def main(argv):
+  del argv
+  import agents
+  results = []
+  for hold in (float(x) for x in FLAGS.holds):
+    for agent in FLAGS.agents:
+      config = agents.PRESETS[agent]["control"]
+      chain = chain_at(hold, frames=FRAMES, gamma=config.discount)
+      truth = true_returns(chain, np.random.default_rng(FLAGS.seed + 1), FLAGS.episodes, horizon=1500)
+      readings = run(agent, chain, np.random.default_rng(FLAGS.seed))
+      results.append({"agent": agent, "hold": hold, "p": chain.p, "reward": chain.reward,
+                      "true_mean": float(truth.mean()), "true_mean_formula": chain.mean(),
+                      "true_cvar_0.1": cvar(truth, ALPHA), "readings": readings})
+  text = markdown(results)
+  print(text)
+  if FLAGS.out:
+    from sdpg_control.experiments import sweep
+    sweep.atomic_write(FLAGS.out, json.dumps({"command": "python " + " ".join(sys.argv),
+                                              "date": time.strftime("%Y-%m-%d"), "results": results}, indent=2))
+    sweep.atomic_write(os.path.splitext(FLAGS.out)[0] + ".md", text)
+
+
+if __name__ == "__main__":
+  app.run(main)

@@ -1,0 +1,94 @@
+"""benchmarks/tail_chain_stats.py (behind tail_chain.py): the one-state chain with a rare penalty, by hand."""
+import numpy as np
+import pytest
+
+import benchmark_modules
+
+chain_stats = benchmark_modules.load("tail_chain_stats.py", "tail_chain_stats")
+Chain = chain_stats.Chain
+
+
+def test_mean_by_hand():
+  # 2 frames per step of 0.75, or -30 with p = 0.01: per step 2 (0.75 * 0.99 - 30 * 0.01) = 2 * 0.4425 = 0.885;
+  # over 1 / (1 - 0.9) = 10 steps: 8.85.
+  assert Chain(reward=0.75, penalty=-30.0, p=0.01, frames=2, gamma=0.9).mean() == pytest.approx(8.85)
+
+
+def test_step_and_n_step_rewards_by_hand():
+  never, always = Chain(1.0, -30.0, 0.0, 2, 0.5), Chain(1.0, -30.0, 1.0, 2, 0.5)
+  rng = np.random.default_rng(0)
+  assert np.all(chain_stats.step_rewards(never, rng, (3,)) == 2.0)     # 1 + 1
+  assert np.all(chain_stats.step_rewards(always, rng, (3,)) == -60.0)  # -30 - 30
+  # 3-step reward without slips: 2 + 0.5 * 2 + 0.25 * 2 = 3.5; discount 0.5^3 = 0.125.
+  r, d = chain_stats.n_step_batch(never, rng, 4, 3)
+  assert r.shape == d.shape == (4,) and np.allclose(r, 3.5) and np.allclose(d, 0.125)
+  # Slip frequency: 2e5 frames at p = 0.1 -> 2e4 slips expected (std 134); per-step sums take 3 values.
+  c = Chain(1.0, -30.0, 0.1, 2, 0.5)
+  steps = chain_stats.step_rewards(c, rng, (100000,))
+  assert set(np.unique(steps)) <= {2.0, -29.0, -60.0}
+  assert abs((2 * np.sum(steps == -60.0) + np.sum(steps == -29.0)) - 20000) < 700
+
+
+def test_cvar_and_true_returns():
+  # Lowest ceil(0.1 * 20) = 2 of 0..19: (0 + 1) / 2; of 15 values ceil(1.5) = 2 as well.
+  assert chain_stats.cvar(np.arange(20.0)[::-1], 0.1) == 0.5
+  assert chain_stats.cvar(np.arange(15.0), 0.1) == 0.5
+  # Without slips every return is the mean: 2 / (1 - 0.9) = 20, the rest past the horizon at its mean.
+  c = Chain(1.0, -30.0, 0.0, 2, 0.9)
+  g = chain_stats.true_returns(c, np.random.default_rng(0), 10, horizon=20)
+  assert np.allclose(g, 20.0)
+  # With slips the Monte-Carlo mean matches the formula (8.85, as above) within its error (std of G about 11: 0.1).
+  c = Chain(0.75, -30.0, 0.01, 2, 0.9)
+  g = chain_stats.true_returns(c, np.random.default_rng(1), 20000, horizon=200)
+  assert abs(g.mean() - c.mean()) < 0.5 and chain_stats.cvar(g, 0.1) < c.mean() - 5
+
+
+def test_the_steep_cliffs_hold():
+  # x = 0.15: reward (0.15 + 0.25) / 0.53 = 0.7547; p = 0.01 (0.05 / 0.18)^2 = 0.01 * 0.07716 = 0.0007716.
+  c = chain_stats.chain_at(0.15, frames=2, gamma=0.99)
+  assert c.reward == pytest.approx(0.7547, abs=1e-4) and c.p == pytest.approx(0.0007716, abs=1e-7)
+  assert c.penalty == -30.0 and c.frames == 2 and c.gamma == 0.99
+  # x = 0.05: no slip; x = 0.30: p capped at 0.01, reward capped at 1.
+  assert chain_stats.chain_at(0.05, 2, 0.99).p == 0.0
+  far = chain_stats.chain_at(0.30, 2, 0.99)
+  assert far.p == pytest.approx(0.01) and far.reward == 1.0
+
+
+def test_the_chain_is_the_tasks_rule():
+  from sdpg_control.envs import risky
+  task = risky.CliffPointMass(**risky.STEEP_CLIFF_RULE)
+  for x in (0.05, 0.12, 0.15, 0.2, 0.24, 0.3):
+    c = chain_stats.chain_at(x, frames=2, gamma=0.99)
+    assert c.p == pytest.approx(float(task.slip_probability(x)))
+    assert c.penalty == task.penalty
+    assert c.reward == pytest.approx(float(np.clip((x - task.start[0]) / task.reward_span, 0, 1)))
+
+
+def test_n_step_reward_law_by_hand():
+  # 1 frame per step, p = 0.1, gamma 0.5, 2 steps: values 1 + 0.5 = 1.5 (0.81), 1 - 4.5 = -3.5 (0.09),
+  # -9 + 0.5 = -8.5 (0.09), -9 - 4.5 = -13.5 (0.01).
+  values, probs = chain_stats.n_step_reward_law(Chain(1.0, -9.0, 0.1, 1, 0.5), 2)
+  assert np.allclose(values, [-13.5, -8.5, -3.5, 1.5]) and np.allclose(probs, [0.01, 0.09, 0.09, 0.81])
+
+
+def test_quantile_levels_by_hand():
+  # Atoms 0, 1, 2 with weights 0.2, 0.3, 0.5: the 0.1-quantile is 0, the 0.2-quantile 0 (cumulative 0.2 reached),
+  # the 0.25-quantile 1, the 0.9-quantile 2.
+  assert list(chain_stats.huber_quantiles([2.0, 0.0, 1.0], [0.5, 0.2, 0.3], [0.1, 0.2, 0.25, 0.9], 0.0)) == [0, 0, 1, 2]
+  # The Huber-quantile with a huge kappa is the expectile; at tau = 0.5 the mean: 0.3 + 1.0 = 1.3.
+  assert chain_stats.huber_quantiles([2.0, 0.0, 1.0], [0.5, 0.2, 0.3], [0.5], 1e3)[0] == pytest.approx(1.3, abs=1e-6)
+
+
+def test_a_slip_below_the_lowest_level_is_invisible_to_the_sample_critic():
+  # One frame per step, reward 1, slip -9, gamma 0.5, 1-step targets, 2 samples at the levels 0.25 and 0.75.
+  # p = 0.2 < 0.25: the fixed point is a point at the no-slip value 1 / (1 - 0.5) = 2 (its target: -9 + 0.5 * 2 = -8
+  # with weight 0.2 and 1 + 0.5 * 2 = 2 with weight 0.8, whose 0.25- and 0.75-quantiles are both 2), while the true
+  # mean is (0.8 - 1.8) / 0.5 = -2.
+  blind = chain_stats.sample_fixed_point(Chain(1.0, -9.0, 0.2, 1, 0.5), n_step=1, num_samples=2)
+  assert np.allclose(blind, [2.0, 2.0])
+  # The same from a spread start: the projected operator is a contraction, one fixed point.
+  assert np.allclose(chain_stats.sample_fixed_point(Chain(1.0, -9.0, 0.2, 1, 0.5), 1, 2, z0=[-20.0, 5.0]), [2, 2])
+  # p = 0.3 > 0.25: samples (a, b) with target atoms -9 + a / 2, -9 + b / 2 (0.15 each), 1 + a / 2, 1 + b / 2 (0.35
+  # each); cumulative 0.15, 0.30, 0.65, 1: a = -9 + b / 2 and b = 1 + b / 2, so b = 2 and a = -8.
+  sees = chain_stats.sample_fixed_point(Chain(1.0, -9.0, 0.3, 1, 0.5), n_step=1, num_samples=2)
+  assert np.allclose(sees, [-8.0, 2.0])
