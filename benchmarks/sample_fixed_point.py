@@ -32,14 +32,41 @@ flags.DEFINE_list("n_steps", ["3", "5"], "n-step returns (the recipe: 3).")
 flags.DEFINE_list("num_samples", ["51", "101", "201"], "Critic sample counts (the recipe: 51).")
 flags.DEFINE_list("kappas", ["0", "1"], "Huber thresholds; kappa > 0 only at the smallest sample count.")
 flags.DEFINE_integer("episodes", 100000, "Monte-Carlo episodes of the truth.")
+flags.DEFINE_list("truth_only", [], "Risk measures (risk package specs, e.g. cvar0.1,wang-0.75): print only the "
+                  "truth's mean and these measures per hold, no fixed point (the objective each actor would climb).")
 flags.DEFINE_string("out", "", "JSON output (a .md table beside it).")
 
 FRAMES, GAMMA = 2, 0.99   # the recipe's action repeat and discount per agent step
 
 
+def truth_table(measures) -> str:
+  """--truth_only: per hold, the true return's mean and each measure (Monte-Carlo)."""
+  import risk
+  parsed = [risk.parse(m) for m in measures]
+  lines = ["| hold x | slip p per frame | mean | " + " | ".join(measures) + " |", "|---|---|---|" + "---|" * len(measures)]
+  rows = []
+  for hold in (float(x) for x in FLAGS.holds):
+    chain = chain_at(hold, FRAMES, GAMMA)
+    z = np.sort(true_returns(chain, np.random.default_rng(0), FLAGS.episodes, horizon=1500))[None].astype(np.float32)
+    values = [float(m.from_samples(z)[0]) for m in parsed]
+    rows.append({"hold": hold, "p": chain.p, "mean": float(z.mean()), **dict(zip(measures, values))})
+    lines.append(f"| {hold} | {chain.p:.5f} | {z.mean():.2f} | " + " | ".join(f"{v:.2f}" for v in values) + " |")
+  best = {m: max(rows, key=lambda r: r[m])["hold"] for m in ["mean"] + list(measures)}
+  return "\n".join(lines) + "\n\nBest hold: " + ", ".join(f"{m} {x}" for m, x in best.items()) + "\n", rows
+
+
 def main(argv):
   del argv
   import risk
+  if FLAGS.truth_only:
+    text, rows = truth_table(FLAGS.truth_only)
+    print(text)
+    if FLAGS.out:
+      from sdpg_control.experiments import sweep
+      sweep.atomic_write(FLAGS.out, json.dumps({"command": "python " + " ".join(sys.argv),
+                                                "date": time.strftime("%Y-%m-%d"), "rows": rows}, indent=2))
+      sweep.atomic_write(os.path.splitext(FLAGS.out)[0] + ".md", text)
+    return
   measure = risk.parse("cvar0.1")
   rows = []
   smallest = min(int(n) for n in FLAGS.num_samples)
