@@ -37,9 +37,10 @@ flags.DEFINE_string("options",
                     "xnn_dot=--xla_cpu_experimental_xnn_fusion_type=dot;"
                     "xnn_all=--xla_cpu_experimental_xnn_fusion_type=dot,eltwise,reduce;"
                     "xnn_graph=--xla_cpu_experimental_xnn_graph_fusion_mode=XNN_GRAPH_FUSION_MODE_GREEDY;"
-                    "ynn_dot=--xla_cpu_experimental_ynn_fusion_type=dot;"
-                    "no_ynn_dot=--xla_cpu_experimental_ynn_fusion_type=-dot;"
                     "no_xnnpack=--xla_cpu_use_xnnpack=false;"
+                    "no_ynn_dot=--xla_cpu_experimental_ynn_fusion_type=-dot;"
+                    "ynn_individual_dots=--xla_cpu_experimental_ynn_fusion_type=-dot,-eltwise,-reduce;"
+                    "ynn_eltwise=--xla_cpu_experimental_ynn_fusion_type=eltwise;"
                     "no_fusion_emitters=--xla_cpu_use_fusion_emitters=false;"
                     "fast_math=--xla_cpu_enable_fast_math=true",
                     "name=XLA flags items separated by ';'; the first is the baseline.")
