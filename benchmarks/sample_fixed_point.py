@@ -39,8 +39,8 @@ flags.DEFINE_string("out", "", "JSON output (a .md table beside it).")
 FRAMES, GAMMA = 2, 0.99   # the recipe's action repeat and discount per agent step
 
 
-def truth_table(measures) -> str:
-  """--truth_only: per hold, the true return's mean and each measure (Monte-Carlo)."""
+def truth_table(measures) -> tuple[str, list]:
+  """--truth_only: per hold, the true return's mean and each measure (Monte-Carlo): (table, rows)."""
   import risk
   parsed = [risk.parse(m) for m in measures]
   lines = ["| hold x | slip p per frame | mean | " + " | ".join(measures) + " |", "|---|---|---|" + "---|" * len(measures)]

@@ -23,7 +23,7 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-from tail_chain_stats import Chain, chain_at, cvar, n_step_batch, true_returns  # noqa: E402,F401
+from tail_chain_stats import Chain, chain_at, cvar, n_step_batch, true_returns  # noqa: E402
 
 FLAGS = flags.FLAGS
 flags.DEFINE_list("agents", ["d4pg", "sdpg"], "Agents (recipe presets).")
@@ -39,20 +39,16 @@ ALPHA = 0.1
 FRAMES = 2   # frames per agent step: the recipe's action repeat (sdpg_control.experiments.config)
 
 
-def run(agent: str, chain: Chain, rng) -> list:
+def run(agent: str, chain: Chain, hold: float, rng) -> list:
   import jax
-  from dm_env import specs as dm_specs
   import agents
   import risk
-  from sdpg_control import specs, types
-  from sdpg_control import evaluation
+  from sdpg_control import evaluation, types
+  from sdpg_control.testing.agents import fake_spec
 
   config = agents.PRESETS[agent]["control"]
-  spec = specs.EnvironmentSpec(
-      observations=dm_specs.Array((4,), np.float32),
-      actions=dm_specs.BoundedArray((2,), np.float32, -1.0, 1.0),
-      rewards=dm_specs.Array((), np.float32), discounts=dm_specs.BoundedArray((), np.float32, 0.0, 1.0))
-  o_star = np.array([0.15, 0.0, 0.0, 0.0], np.float32)   # position, velocity: held still
+  spec = fake_spec(obs_dim=4, act_dim=2)                          # the point mass's observation and action sizes
+  o_star = np.array([hold, 0.0, 0.0, 0.0], np.float32)            # position, velocity: held still at x
   batch = config.batch_size
 
   def sample():
@@ -72,7 +68,8 @@ def run(agent: str, chain: Chain, rng) -> list:
     if k % FLAGS.every == 0:
       dist = builder.return_distribution(spec, learner.state.critic_params, o_read, a_read, seed=k)
       values, weights = evaluation.pooled_prediction(dist)
-      readings.append({"updates": k, "mean": float(np.asarray(values, np.float64) @ np.asarray(weights, np.float64)), "cvar_0.1": float(evaluation.pooled_view(dist, measure)),
+      mean = float(np.asarray(values, np.float64) @ np.asarray(weights, np.float64))
+      readings.append({"updates": k, "mean": mean, "cvar_0.1": float(evaluation.pooled_view(dist, measure)),
                        "seconds": time.perf_counter() - start})
       print(f"{agent} p={chain.p:.5f} {k}: mean {readings[-1]['mean']:.2f} CVaR-0.1 {readings[-1]['cvar_0.1']:.2f}",
             flush=True)
@@ -95,12 +92,14 @@ def main(argv):
   del argv
   import agents
   results = []
+  truths = {}  # one Monte-Carlo truth per chain, shared by the agents that share its discount
   for hold in (float(x) for x in FLAGS.holds):
     for agent in FLAGS.agents:
-      config = agents.PRESETS[agent]["control"]
-      chain = chain_at(hold, frames=FRAMES, gamma=config.discount)
-      truth = true_returns(chain, np.random.default_rng(FLAGS.seed + 1), FLAGS.episodes, horizon=1500)
-      readings = run(agent, chain, np.random.default_rng(FLAGS.seed))
+      chain = chain_at(hold, frames=FRAMES, gamma=agents.PRESETS[agent]["control"].discount)
+      if chain not in truths:
+        truths[chain] = true_returns(chain, np.random.default_rng(FLAGS.seed + 1), FLAGS.episodes, horizon=1500)
+      truth = truths[chain]
+      readings = run(agent, chain, hold, np.random.default_rng(FLAGS.seed))
       results.append({"agent": agent, "hold": hold, "p": chain.p, "reward": chain.reward,
                       "true_mean": float(truth.mean()), "true_mean_formula": chain.mean(),
                       "true_cvar_0.1": cvar(truth, ALPHA), "readings": readings})
