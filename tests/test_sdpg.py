@@ -86,10 +86,12 @@ def test_generator_samples_depend_on_noise_one_sample_per_noise_value():
                              rtol=1e-5, atol=1e-6)
 
 
-@pytest.mark.parametrize("overrides", [{}, {"noise_layer": 1}, {"noise_mode": "concat"}, {"normalization": "layernorm"},
-                                       {"action_layer": 2}, {"action_layer": 2, "noise_layer": 1},
-                                       {"noise_dim": 3}, {"target_policy_noise": 0.2}, {"num_critics": 1},
-                                       {"num_critics": 1, "noise_layer": 1}])
+# Each network option away from TINY's (the recipe's) value at least once, orthogonal options combined so that each
+# case is one compile (about 30 s in CI) that covers several code paths.
+@pytest.mark.parametrize("overrides", [{}, {"noise_layer": 1, "noise_mode": "add", "normalization": "none"},
+                                       {"action_layer": 2, "noise_dim": 3},
+                                       {"action_layer": 2, "noise_layer": 1, "target_policy_noise": 0.2},
+                                       {"num_critics": 1}, {"num_critics": 1, "noise_layer": 1, "noise_mode": "add"}])
 def test_learner_step_finite_traces_once_and_deterministic(overrides):
   config = SDPGConfig(**{**TINY.__dict__, **overrides})
   spec = agent_testing.fake_spec()
