@@ -1,33 +1,52 @@
 """Speed-penalty rules applied to recorded trajectories (flag-free, so tests can import it).
 
 The rule of ``cheetah_run_risky`` / ``walker_run_risky`` (``sdpg_control.envs.risky``): at every control step whose
-forward speed is above ``v_max`` the step's reward is replaced by ``c`` with probability ``p``. The draw does not
+forward speed is above ``v_max`` the step's reward is replaced by ``c`` with probability ``p`` (``v_max:p:c``); the
+graded rule (``v_max..v_full:p:c``) replaces it with probability ``p clip((v - v_max) / (v_full - v_max), 0, 1)^2``. The draw does not
 change the dynamics and the policy never observes it, so a task's return distribution under a rule can be read off
 the plain task's trajectories: draw the penalties on the recorded speeds and rewards.
 """
-from typing import NamedTuple
+from typing import NamedTuple, Optional
 
 import numpy as np
+
+from sdpg_control.envs.risky import speed_hit_probability
 
 
 class Rule(NamedTuple):
   v_max: float
   p: float
   c: float
+  v_full: Optional[float] = None   # None: the step rule; a speed above v_max: the graded rule
 
   def __str__(self):
-    return f"{self.v_max:g}:{self.p:g}:{self.c:g}"
+    speeds = f"{self.v_max:g}" if self.v_full is None else f"{self.v_max:g}..{self.v_full:g}"
+    return f"{speeds}:{self.p:g}:{self.c:g}"
+
+  def probability(self, speed) -> np.ndarray:
+    """The penalty probability at each recorded speed (the risky task's own ``speed_hit_probability``)."""
+    return speed_hit_probability(speed, self.v_max, self.p, self.v_full)
 
 
 def parse_rule(text: str) -> Rule:
-  """``"v_max:p:c"`` (e.g. ``2:0.05:-5``) as a Rule; ValueError naming the text and the form otherwise."""
+  """``"v_max:p:c"`` (the step rule, e.g. ``2:0.05:-5``) or ``"v_max..v_full:p:c"`` (the graded rule, e.g.
+  ``2..6:0.01:-60``) as a Rule; ValueError naming the text and the form otherwise."""
+  form = "v_max:p:c or v_max..v_full:p:c (numbers, e.g. 2:0.05:-5 or 2..6:0.01:-60)"
   parts = text.split(":")
   try:
-    v_max, p, c = (float(x) for x in parts)
+    if len(parts) != 3:
+      raise ValueError
+    speeds = [float(x) for x in parts[0].split("..")]
+    if len(speeds) > 2:
+      raise ValueError
+    p, c = float(parts[1]), float(parts[2])
   except ValueError:
-    raise ValueError(f"penalty rule {text!r} is not v_max:p:c (three numbers, e.g. 2:0.05:-5)") from None
+    raise ValueError(f"penalty rule {text!r} is not {form}") from None
   _check_probability(text, p)
-  return Rule(v_max, p, c)
+  v_full = speeds[1] if len(speeds) == 2 else None
+  if v_full is not None and not v_full > speeds[0]:
+    raise ValueError(f"penalty rule {text!r}: v_full = {v_full:g} must be above v_max = {speeds[0]:g}")
+  return Rule(speeds[0], p, c, v_full)
 
 
 def parse_band_rule(text: str) -> tuple[float, float]:
@@ -59,7 +78,7 @@ def penalised_returns(speed: np.ndarray, reward: np.ndarray, rule: Rule, discoun
   speed, reward = np.asarray(speed, float), np.asarray(reward, float)
   if speed.shape != reward.shape or speed.ndim != 2:
     raise ValueError(f"speed {speed.shape} and reward {reward.shape} must both be [episodes, steps]")
-  return masked_penalised_returns(speed > rule.v_max, reward, rule.p, rule.c, discount, rng, draws)
+  return hazard_penalised_returns(rule.probability(speed), reward, rule.c, discount, rng, draws)
 
 
 def masked_penalised_returns(risky: np.ndarray, reward: np.ndarray, p: float, c: float, discount: float,

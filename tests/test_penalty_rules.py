@@ -41,11 +41,32 @@ def test_penalised_returns_rate():
 
 
 @pytest.mark.parametrize("text, message", [("2:0.05", "not v_max:p:c"), ("a:0.1:-5", "not v_max:p:c"),
-                                           ("2:1.5:-5", "not a probability")])
+                                           ("2:1.5:-5", "not a probability"), ("2..4..6:0.1:-5", "not v_max:p:c"),
+                                           ("2..x:0.1:-5", "not v_max:p:c"), ("3..2:0.1:-5", "must be above")])
 def test_parse_rule_refusals(text, message):
   with pytest.raises(ValueError, match=message):
     penalty_rules.parse_rule(text)
   assert str(penalty_rules.parse_rule("2:0.05:-5")) == "2:0.05:-5"
+  assert penalty_rules.parse_rule("2..6:0.01:-60") == penalty_rules.Rule(2.0, 0.01, -60.0, 6.0)
+  assert str(penalty_rules.parse_rule("2..6:0.01:-60")) == "2..6:0.01:-60"
+
+
+def test_graded_rule_probability_and_returns_by_hand():
+  # 2..6:0.4:-10: p = 0.4 clip((v - 2) / 4, 0, 1)^2. At 1 and 2 m/s: 0; at 3: 0.4 / 16 = 0.025; at 4: 0.4 / 4 = 0.1;
+  # at 6 and 8: 0.4 (capped).
+  rule = penalty_rules.Rule(2.0, 0.4, -10.0, 6.0)
+  np.testing.assert_allclose(rule.probability(np.array([1.0, 2.0, 3.0, 4.0, 6.0, 8.0])),
+                             [0.0, 0.0, 0.025, 0.1, 0.4, 0.4])
+  # An rng drawing 0.05 everywhere hits where p > 0.05: the steps at 4 and 7 m/s, not 3 (0.025) nor 1.5 (0).
+  class Draws:
+    def random(self, shape):
+      return np.full(shape, 0.05)
+  speed, reward = np.array([[4.0, 3.0, 1.5, 7.0]]), np.array([[0.4, 0.3, 0.15, 0.7]])
+  episode, discounted, hits = penalty_rules.penalised_returns(speed, reward, rule, 0.5, Draws())
+  # Rewards (-10, 0.3, 0.15, -10): sum -19.55; discounted -10 + 0.15 + 0.0375 - 1.25 = -11.0625.
+  np.testing.assert_allclose(episode, [-19.55])
+  np.testing.assert_allclose(discounted, [-11.0625])
+  np.testing.assert_array_equal(hits, [2])
 
 
 def test_run_folder_errors(tmp_path):

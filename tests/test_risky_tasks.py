@@ -370,3 +370,30 @@ def test_steep_cliff_separates_the_objectives_at_the_hold():
   assert abs(flat["0.12"]["cvar"] - flat["0.2"]["cvar"]) < 5
   assert steep["0.12"]["cvar"] > steep["0.2"]["cvar"] + 15
   assert steep["0.2"]["mean"] > steep["0.12"]["mean"] + 8
+
+
+def test_graded_cheetah_rule_fires_at_the_probability_of_each_step_speed():
+  """RiskyCheetah with v_full: a step's penalty probability is p clip((v - v_max) / (v_full - v_max), 0, 1)^2 at
+  the speed the step ends with; the hits over a run of driven steps match the sum of those probabilities."""
+  from dm_control.rl import control
+  from dm_control.suite import cheetah
+  physics = cheetah.Physics.from_xml_string(*cheetah.get_model_and_assets())
+  task = risky.RiskyCheetah(v_max=2.0, prob=0.2, penalty=-7.0, v_full=6.0, random=3)
+  env = control.Environment(physics, task, time_limit=1000.0)
+  assert risky.penalty_rule(env) == {"prob": 0.2, "penalty": -7.0, "v_max": 2.0, "v_full": 6.0}
+  env.reset()
+  probs, hits = [], 0
+  for i in range(4000):
+    env.physics.named.data.qvel["rootx"] = 2.0 + 4.0 * (i % 5) / 4  # 2, 3, 4, 5, 6 m/s in turn
+    timestep = env.step(np.zeros(env.action_spec().shape, np.float32))
+    v = env.physics.speed()
+    probs.append(risky.speed_hit_probability(v, 2.0, 0.2, 6.0))
+    hits += task.risk_event
+    assert timestep.reward == -7.0 if task.risk_event else timestep.reward >= 0.0
+  probs = np.array(probs)
+  # Near the set speeds p is 0 (2 m/s, minus the step's small decay), 0.2 / 16, 0.2 / 4, 0.2 * 9 / 16, ~0.2: an
+  # expected count about 4000 / 5 * (0 + 0.0125 + 0.05 + 0.1125 + 0.2) = 300 (the recorded p's sum, below).
+  assert 250 < probs.sum() < 320
+  assert abs(hits - probs.sum()) <= 4.0 * np.sqrt(np.sum(probs * (1 - probs)))
+  with pytest.raises(ValueError, match="v_full = 1.5 must be above v_max = 2"):
+    risky.RiskyCheetah(v_max=2.0, v_full=1.5)

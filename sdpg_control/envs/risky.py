@@ -147,11 +147,27 @@ class CliffPointMass(_PointMassFromStart):
     return self._penalised(reward, self.in_band(physics), self.slip_probability(x))
 
 
-class RiskyCheetah(_Penalty, cheetah.Cheetah):
-  """``cheetah_run`` where steps faster than ``v_max`` may be penalised (module docstring)."""
+def speed_hit_probability(speed, v_max: float, prob: float, v_full: Optional[float] = None):
+  """A speed rule's penalty probability at ``speed`` (a float or an array of recorded speeds). The step rule
+  (``v_full`` None): ``prob`` above ``v_max``, else 0. The graded rule: ``prob clip((v - v_max) / (v_full - v_max),
+  0, 1)^2``, 0 up to ``v_max``, ``prob / 4`` half way, ``prob`` from ``v_full``."""
+  v = np.asarray(speed, np.float64)
+  if v_full is None:
+    return np.where(v > v_max, prob, 0.0)
+  return prob * np.clip((v - v_max) / (v_full - v_max), 0.0, 1.0) ** 2
 
-  def __init__(self, v_max: float = 3.0, prob: float = 0.004, penalty: float = -40.0, random=None):
+
+class RiskyCheetah(_Penalty, cheetah.Cheetah):
+  """``cheetah_run`` where steps faster than ``v_max`` may be penalised: with probability ``prob`` (the step rule),
+  or with ``v_full`` > ``v_max`` with a probability growing quadratically from 0 at ``v_max`` to ``prob`` at
+  ``v_full`` (the graded rule; module docstring)."""
+
+  def __init__(self, v_max: float = 3.0, prob: float = 0.004, penalty: float = -40.0, v_full: Optional[float] = None,
+               random=None):
     self.v_max, self.prob, self.penalty = float(v_max), float(prob), float(penalty)
+    if v_full is not None and not v_full > v_max:
+      raise ValueError(f"RiskyCheetah: v_full = {v_full} must be above v_max = {v_max}")
+    self.v_full = None if v_full is None else float(v_full)
     super().__init__(random=random)
 
   def initialize_episode(self, physics):
@@ -159,7 +175,9 @@ class RiskyCheetah(_Penalty, cheetah.Cheetah):
     super().initialize_episode(physics)
 
   def get_reward(self, physics):
-    return self._penalised(super().get_reward(physics), physics.speed() > self.v_max)
+    v = physics.speed()
+    return self._penalised(super().get_reward(physics), v > self.v_max,
+                           float(speed_hit_probability(v, self.v_max, self.prob, self.v_full)))
 
 
 class RiskyWalker(_Penalty, walker.PlanarWalker):
@@ -184,7 +202,10 @@ def penalty_rule(environment) -> Optional[dict]:
   for layer in events.event_sources(environment):
     if isinstance(layer, _Penalty):
       keys = ("prob", "penalty") + (("v_max",) if hasattr(layer, "v_max") else ())
-      return {key: float(getattr(layer, key)) for key in keys}
+      rule = {key: float(getattr(layer, key)) for key in keys}
+      if getattr(layer, "v_full", None) is not None:  # a graded rule (step rules record no v_full, as before)
+        rule["v_full"] = float(layer.v_full)
+      return rule
   return None
 
 
