@@ -9,11 +9,12 @@ from sdpg_control.testing import fakes
 
 
 def test_every_control_suite_task_is_registered():
-  # dm_control 1.0.52: 51 Control Suite tasks; with this toolkit's 5 risky variants (point_mass_risky,
-  # point_mass_cliff, point_mass_cliff_steep, cheetah_run_risky, walker_run_risky), the 56 task names.
+  # dm_control 1.0.52: 51 Control Suite tasks; with this toolkit's 6 risky variants (point_mass_risky,
+  # point_mass_cliff, point_mass_cliff_steep, cheetah_run_risky, cheetah_run_graded, walker_run_risky), the 57
+  # task names.
   from dm_control import suite
   assert len(suite.ALL_TASKS) == 51
-  assert {f"{d}_{t}" for d, t in suite.ALL_TASKS} <= set(envs.all_tasks()) and len(envs.all_tasks()) == 56
+  assert {f"{d}_{t}" for d, t in suite.ALL_TASKS} <= set(envs.all_tasks()) and len(envs.all_tasks()) == 57
 
 
 @pytest.mark.parametrize("task", envs.all_tasks())

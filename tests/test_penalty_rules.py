@@ -94,6 +94,28 @@ def test_cheetah_rule_is_the_one_the_committed_traces_support():
              for row in rows.values())
 
 
+def test_graded_cheetah_rule_is_the_one_the_committed_traces_support():
+  """cheetah_run_graded's rule is among benchmarks/results/speed_penalty_graded.json's, and on that learned runner's
+  throttled trajectories both objectives have an interior optimum: the mean's best throttle is neither full throttle
+  nor the tail's best, and a slower throttle has the higher CVaR-0.1."""
+  from sdpg_control import envs
+  from sdpg_control.envs import risky
+  root = os.path.join(os.path.dirname(__file__), "..")
+  with open(os.path.join(root, "benchmarks", "results", "speed_penalty_graded.json")) as f:
+    traces = json.load(f)
+  recorded = risky.penalty_rule(envs.make_environment("cheetah_run_graded", seed=0))
+  assert recorded == {"prob": 0.004, "penalty": -80.0, "v_max": 2.5, "v_full": 5.0}
+  rule = str(penalty_rules.Rule(recorded["v_max"], recorded["prob"], recorded["penalty"], recorded["v_full"]))
+  assert rule == "2.5..5:0.004:-80"
+  rows = [row for row in traces["rows"] if row["rule"] == rule]
+  assert len(rows) >= 3
+  best_mean = max(rows, key=lambda row: row["return_mean"])
+  best_tail = max(rows, key=lambda row: row["return_cvar_0.1"])
+  assert best_mean["throttle"] < 1.0 and best_tail["throttle"] < best_mean["throttle"]
+  full = next(row for row in rows if row["throttle"] == 1.0)
+  assert full["return_mean"] < best_mean["return_mean"] and full["return_cvar_0.1"] < best_mean["return_cvar_0.1"]
+
+
 def test_masked_penalised_returns_by_hand():
   # One episode of 4 steps, risky at steps 1 and 3 (the point mass in its band), every draw a hit (p > 0):
   # rewards (.5, .6, .7, .8) -> (.5, -100, .7, -100): sum -198.8; discounted at .5: .5 - 50 + .175 - 12.5 = -61.825

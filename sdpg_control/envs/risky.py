@@ -56,6 +56,18 @@ Per-step rewards of the Control Suite lie in [0, 1]; the penalties below are siz
   penalised 44 steps of every fast episode: its tail was nearly its mean, and only a crawl below 2 m/s improved it
   (throttle 0.4: 89.2 / 87.1 against 148.6 / 71.0 at full throttle; 0.6 and 0.8 were lower on both). The walker
   keeps ``v_max`` = 2 m/s, p = 0.05, c = -5 (reward 1 needs 8 m/s); no learned walker runner has tested it.
+
+``cheetah_run_graded`` (the cheetah with the cliff's graded hazard):
+  ``cheetah_run`` where each control step's reward is replaced by -80 with probability
+  ``0.004 clip((v - 2.5) / 2.5, 0, 1)^2`` at forward speed v (0 up to 2.5 m/s, 0.001 at 3.75, 0.004 from 5 m/s).
+  Under the step rule above a runner well past 3 m/s is penalised at the same rate whatever its speed, so a slightly
+  slower gait gains nothing in the tail, and a faster runner has the higher tail too: on a D4PG runner trained for
+  100k frames on the plain task (4.8 m/s at full throttle), ``3:0.004:-40`` gives full throttle mean 331.2 /
+  CVaR-0.1 160.7 against 219.4 / 72.7 at throttle 0.8. The graded hazard grows with the speed, as the cliff's slip
+  with x, so the tail has a local gradient in the speed, and both objectives have an optimum inside the gaits a
+  learner reaches: throttle 0.8 (3.7 m/s) has the highest mean (281.6, CVaR-0.1 111.5, 1.04 penalties per episode),
+  throttle 0.7 (2.5 m/s) the highest CVaR-0.1 (246.5 / 186.8 / 0.08), and full throttle is worse in both (210.7 /
+  -74.1): ``benchmarks/speed_penalty_traces.py`` on that runner, ``benchmarks/results/speed_penalty_graded.md``.
 """
 from typing import Optional
 
@@ -242,6 +254,15 @@ def _cheetah_run_risky(seed, task_kwargs):
   return control.Environment(physics, RiskyCheetah(random=seed), time_limit=task_kwargs.get("time_limit", 10.0))
 
 
+GRADED_CHEETAH_RULE = {"v_max": 2.5, "prob": 0.004, "penalty": -80.0, "v_full": 5.0}
+
+
+def _cheetah_run_graded(seed, task_kwargs):
+  physics = cheetah.Physics.from_xml_string(*cheetah.get_model_and_assets())
+  return control.Environment(physics, RiskyCheetah(random=seed, **GRADED_CHEETAH_RULE),
+                             time_limit=task_kwargs.get("time_limit", 10.0))
+
+
 def _walker_run_risky(seed, task_kwargs):
   physics = walker.Physics.from_xml_string(*walker.get_model_and_assets())
   return control.Environment(physics, RiskyWalker(random=seed), time_limit=task_kwargs.get("time_limit", 25.0),
@@ -255,6 +276,8 @@ RISKY_TASKS = {
     "point_mass_cliff_steep": (_point_mass_cliff_steep, "point_mass_cliff with a rarer, harsher slip "
                                "(-30 with p = 0.01 ((x - 0.1) / 0.18)^2 per step): a sharp optimum for the tail"),
     "cheetah_run_risky": (_cheetah_run_risky, "cheetah_run; above 3 m/s the reward is -40 with p=0.004"),
+    "cheetah_run_graded": (_cheetah_run_graded, "cheetah_run; the reward is -80 with p = 0.004 ((v - 2.5) / 2.5)^2 "
+                           "per step at speed v (0.004 from 5 m/s): a graded hazard, so the tail has a gradient"),
     "walker_run_risky": (_walker_run_risky, "walker_run; above 2 m/s the reward is -5 with p=0.05"),
 }
 
