@@ -91,6 +91,13 @@ class _Penalty(events.EventCounter):
     return self.penalty if hit else reward
 
 
+def graded_probability(x, start: float, full: float, prob: float):
+  """``prob clip((x - start) / (full - start), 0, 1)^2`` at x (a float or an array): 0 up to ``start``, ``prob / 4``
+  half way, ``prob`` from ``full`` on (the cliff's slip in x, the graded cheetah's penalty in speed)."""
+  share = np.clip((np.asarray(x, np.float64) - start) / (full - start), 0.0, 1.0)
+  return prob * share ** 2
+
+
 class _PointMassFromStart(_Penalty, point_mass.PointMass):
   """``point_mass_easy``'s mass starting at rest at (-0.25, 0) (jitter U(-0.02, 0.02) on each axis), with a
   penalty rule; subclasses say where it is rewarded and where it is at risk (``in_band``, ``get_reward``)."""
@@ -150,8 +157,7 @@ class CliffPointMass(_PointMassFromStart):
   def slip_probability(self, x):
     """``p0 clip((x - 0.10) / 0.18, 0, 1)^2`` at x (a float, or an array of recorded positions): 0 up to x = 0.10,
     p0 / 4 at 0.19, p0 from 0.28."""
-    share = np.clip((np.asarray(x, np.float64) - self.hazard_start) / (self.hazard_full - self.hazard_start), 0.0, 1.0)
-    return self.prob * share ** 2
+    return graded_probability(x, self.hazard_start, self.hazard_full, self.prob)
 
   def get_reward(self, physics):
     x = self.position(physics)[0]
@@ -161,12 +167,11 @@ class CliffPointMass(_PointMassFromStart):
 
 def speed_hit_probability(speed, v_max: float, prob: float, v_full: Optional[float] = None):
   """A speed rule's penalty probability at ``speed`` (a float or an array of recorded speeds). The step rule
-  (``v_full`` None): ``prob`` above ``v_max``, else 0. The graded rule: ``prob clip((v - v_max) / (v_full - v_max),
-  0, 1)^2``, 0 up to ``v_max``, ``prob / 4`` half way, ``prob`` from ``v_full``."""
-  v = np.asarray(speed, np.float64)
+  (``v_full`` None): ``prob`` above ``v_max``, else 0. The graded rule: the cliff's ramp from ``v_max`` to
+  ``v_full`` (``graded_probability``)."""
   if v_full is None:
-    return np.where(v > v_max, prob, 0.0)
-  return prob * np.clip((v - v_max) / (v_full - v_max), 0.0, 1.0) ** 2
+    return np.where(np.asarray(speed, np.float64) > v_max, prob, 0.0)
+  return graded_probability(speed, v_max, v_full, prob)
 
 
 class RiskyCheetah(_Penalty, cheetah.Cheetah):
