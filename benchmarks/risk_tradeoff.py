@@ -215,7 +215,10 @@ def plot(rows, out):
       ax.set_xlabel("mean return (100 episodes)")
       ax.set_ylabel("CVaR-0.1 of return")
       ax.set_title(f"{task}, {agent} (marker: seed)", fontsize=9)
-      ax.legend(fontsize=8)
+      if any((r["task"], r["agent"]) == (task, agent) for r in rows):
+        ax.legend(fontsize=8)
+      else:
+        ax.text(0.5, 0.5, "no finished runs", ha="center", va="center", transform=ax.transAxes)
   fig.tight_layout()
   fig.savefig(os.path.join(out, "tradeoff.png"), dpi=100)
   plt.close(fig)
@@ -235,7 +238,10 @@ def plot(rows, out):
       ax.set_xlabel("frames")
       ax.set_ylabel("evaluation return (10 episodes)")
       ax.set_title(f"{task}, {agent}", fontsize=9)
-      ax.legend(fontsize=8)
+      if ax.lines:
+        ax.legend(fontsize=8)
+      else:
+        ax.text(0.5, 0.5, "no finished runs", ha="center", va="center", transform=ax.transAxes)
   fig.tight_layout()
   fig.savefig(os.path.join(out, "learning_curves.png"), dpi=100)
   plt.close(fig)

@@ -208,7 +208,7 @@ def test_late_rows_average_the_evaluations_in_the_window_by_hand(tmp_path):
 def test_collecting_archived_runs_writes_the_final_and_the_late_comparison(tmp_path):
   """risk_tradeoff.py --train=false on three archived seeds of the cliff (D4PG, neutral and cvar0.1, 50k frames):
   nothing trains or evaluates (the reports are there and fresh); comparison.md and late.md are written, late.csv's
-  rows equal tradeoff_stats' from the same folders."""
+  rows equal tradeoff_stats' from the same folders; SDPG, asked for but not run, gets no rows."""
   import os
   import shutil
   import subprocess
@@ -229,8 +229,9 @@ def test_collecting_archived_runs_writes_the_final_and_the_late_comparison(tmp_p
   refused = collect("--late_from=1.5")
   assert refused.returncode != 0 and "--late_from=1.5: must lie in [0, 1]" in refused.stderr, refused.stderr[-2000:]
   assert not out.exists()
-  result = collect()
+  result = collect("--agents=d4pg,sdpg")   # an agent with no runs: its panels say so, it gets no rows
   assert result.returncode == 0, result.stderr[-3000:]
+  assert "| sdpg |" not in (out / "comparison.md").read_text()
   assert "launch/run.py" not in result.stdout and "launch/evaluate.py" not in result.stdout
   for name in names:   # each finished run archived (its small files; no checkpoints)
     assert (out / "runs" / name / "evaluation" / "report.json").exists()
