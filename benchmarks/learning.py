@@ -214,6 +214,17 @@ def markdown(table: list[dict]) -> str:
                              "return over a run's evaluations from 10k steps up to the budget)\n")
 
 
+def seed_count_label(steps: list, counts: list) -> str:
+  """How many seeds a curve averages, and where that number falls: "3 seeds", or "3 seeds, 2 after 100k" when
+  some runs are longer than others (counts[i] seeds at steps[i]; steps ascending)."""
+  label = f"{max(counts)} seed" + ("s" if max(counts) != 1 else "")
+  last = counts[-1]
+  if last < max(counts):
+    cut = max(s for s, c in zip(steps, counts) if c > last)
+    label += f", {last} after {cut / 1000:g}k"
+  return label
+
+
 def plot(rows: list[dict], reference: dict, out_png: str, sac: dict = None) -> None:
   """A panel per task: each agent's mean +- std over seeds, and the published D4PG curve (dashed) and SAC curve
   (dotted, where given) up to the runs' furthest step."""
@@ -230,11 +241,10 @@ def plot(rows: list[dict], reference: dict, out_png: str, sac: dict = None) -> N
     for k, (agent, risk) in enumerate(sorted({(r["agent"], r["risk"]) for r in task_rows})):
       steps = sorted({r["env_steps"] for r in task_rows if (r["agent"], r["risk"]) == (agent, risk)})
       per_step = [runs_at(rows, task, agent, risk, s) for s in steps]
-      n_max = max(len(v) for v in per_step)
       x = np.array(steps)
       mean, std = (np.array(c) for c in zip(*(mean_std(v) for v in per_step)))
       label = agent if risk == "neutral" else f"{agent} {risk}"
-      ax.plot(x, mean, color=f"C{k}", label=f"{label} ({n_max} seeds)")
+      ax.plot(x, mean, color=f"C{k}", label=f"{label} ({seed_count_label(steps, [len(v) for v in per_step])})")
       ax.fill_between(x, mean - std, mean + std, color=f"C{k}", alpha=0.2)
     for published, style, name in ((reference, "k--", "D4PG"), (sac or {}, "k:", "SAC")):
       if not published.get(task):

@@ -136,6 +136,14 @@ def test_cli_rejects_a_missing_sweep(tmp_path):
   assert "is not a folder" in result.stderr
 
 
+def test_curve_labels_say_where_the_seed_count_drops():
+  label = load_module().seed_count_label
+  assert label([0, 100000], [3, 3]) == "3 seeds"
+  # seeds 0-1 trained on to 250k, seed 2 stopped at 100k: 3 seeds up to 100k, 2 from 110k on
+  assert label([0, 100000, 110000, 250000], [3, 3, 2, 2]) == "3 seeds, 2 after 100k"
+  assert label([0, 10000], [1, 1]) == "1 seed"
+
+
 def test_loop_timing_from_train_csv(sweep):
   learning = load_module()
   path = os.path.join(sweep[0], "walker_walk", "sdpg_neutral_seed0", "train.csv")
