@@ -215,7 +215,7 @@ def plot(rows, out):
       ax.set_xlabel("mean return (100 episodes)")
       ax.set_ylabel("CVaR-0.1 of return")
       ax.set_title(f"{task}, {agent} (marker: seed)", fontsize=9)
-      if any((r["task"], r["agent"]) == (task, agent) for r in rows):
+      if ax.collections:   # this panel got a scatter
         ax.legend(fontsize=8)
       else:
         ax.text(0.5, 0.5, "no finished runs", ha="center", va="center", transform=ax.transAxes)
@@ -238,7 +238,7 @@ def plot(rows, out):
       ax.set_xlabel("frames")
       ax.set_ylabel("evaluation return (10 episodes)")
       ax.set_title(f"{task}, {agent}", fontsize=9)
-      if ax.lines:
+      if ax.lines:   # this panel got a curve
         ax.legend(fontsize=8)
       else:
         ax.text(0.5, 0.5, "no finished runs", ha="center", va="center", transform=ax.transAxes)
