@@ -14,6 +14,7 @@ import risk
 from sdpg_control import (actors, checkpointing, conditioning, core, counting, environment_loop, envs, evaluation,
                           loggers, specs)
 from sdpg_control.envs import risky, state as env_state
+from sdpg_control.experiments import provenance
 from sdpg_control.experiments.builder import AgentBuilder
 from sdpg_control.experiments.config import (RUN_FORMAT, ExperimentConfig, RunFormatError, target_lag_frames,
                                              upgrade_run_description)
@@ -180,10 +181,21 @@ class Experiment:
             "task_rule": risky.penalty_rule(self.env), "jax": jax.__version__}
 
   def write_config(self) -> None:
+    """config.json: :meth:`describe` and ``code``, the commits that trained the run (``provenance``; a resumed
+    run keeps the earlier entries). Atomic."""
     path = os.path.join(self.workdir, "config.json")
+    history = None
+    try:
+      with open(path) as f:
+        history = json.load(f).get("code")
+    except (OSError, ValueError, AttributeError):
+      pass                                   # a new run folder (or an unreadable copy, which this one replaces)
+    described = self.describe()
+    described["code"] = provenance.extend_history(history if isinstance(history, list) else None,
+                                                  provenance.code_version(), self.counter.get("train_steps"))
     tmp = path + ".tmp"
     with open(tmp, "w") as f:
-      json.dump(self.describe(), f, indent=2)
+      json.dump(described, f, indent=2)
     os.replace(tmp, path)
 
   # --- checkpoints ----------------------------------------------------------------------------------------------
