@@ -7,8 +7,11 @@ Each row is a ``launch/sweep.py`` sweep in ``<runs_dir>/<row>/`` (the same tasks
 ``benchmarks/learning_grid.yaml``, with the row's changes); the "recipe" row reads the learning benchmark's sweep.
 The table (``<table_dir>/ablations.csv`` and ``.md``): per row, task and agent, the mean +- std over seeds of the
 evaluation return at the budget and of the area under the curve up to it, with the change against the recipe.
+Every row's run files are copied to ``<table_dir>/runs/<row>/`` (committed) and read back where ``<runs_dir>`` no
+longer has the run, as the learning benchmark does with its archive.
 """
 import os
+import shutil
 import subprocess
 import sys
 
@@ -23,10 +26,14 @@ import learning  # noqa: E402  (the learning benchmark's readers)
 FLAGS = flags.FLAGS
 flags.DEFINE_string("grid", "benchmarks/ablation_grid.yaml", "The ablation grid (YAML).")
 flags.DEFINE_string("runs_dir", "runs/ablations", "Where the rows' sweeps go.")
-flags.DEFINE_string("recipe_dir", "runs/learning", "The learning benchmark's sweep: the recipe row.")
+flags.DEFINE_string("recipe_dir", "benchmarks/results/learning/runs",
+                    "The recipe row's runs: the learning benchmark's archive (benchmarks/learning.py keeps it "
+                    "up to date), or its live sweep, runs/learning.")
 flags.DEFINE_string("table_dir", "benchmarks/results/ablations", "Where the table goes.")
 flags.DEFINE_bool("run", False, "Train the rows first (each a resumable sweep), in the grid's order.")
 flags.DEFINE_list("rows", None, "Only these rows (default: all).")
+flags.DEFINE_list("agents", None, "With --run, train only these agents' runs of each row (default: the row's "
+                  "agents); the table always shows every agent.")
 flags.DEFINE_integer("num_cpus", None, "CPUs of the local Ray for each row's sweep (default: all).")
 
 
@@ -49,14 +56,39 @@ def row_config_flag(row: dict, agent: str):
   return config.get(agent, "") if isinstance(config, dict) else config
 
 
+def row_runs(name: str) -> list[dict]:
+  """Row ``name``'s evaluation rows: its live sweep's runs, and the archived copies of runs the sweep lacks."""
+  live_dir, archive_dir = os.path.join(FLAGS.runs_dir, name), os.path.join(FLAGS.table_dir, "runs", name)
+  runs = learning.read_runs(live_dir) if os.path.isdir(live_dir) else []
+  key = lambda r: (r["task"], r["agent"], r["risk"], r["seed"])
+  live = {key(r) for r in runs}
+  if os.path.isdir(archive_dir):
+    runs += [r for r in learning.read_runs(archive_dir) if key(r) not in live]
+  return runs
+
+
+def archive(name: str, runs: list[dict]) -> None:
+  """Copy row ``name``'s live run files (``learning.RAW_FILES``) to ``<table_dir>/runs/<name>/<task>/<run>/``."""
+  for task, run_dir in sorted({(r["task"], r["run_dir"]) for r in runs}):
+    target = os.path.join(FLAGS.table_dir, "runs", name, task, os.path.basename(run_dir))
+    if os.path.abspath(run_dir) == os.path.abspath(target):
+      continue                                                   # already the archived copy
+    os.makedirs(target, exist_ok=True)
+    for source_name, copy in learning.RAW_FILES.items():
+      source = os.path.join(run_dir, source_name)
+      if os.path.exists(source):
+        shutil.copyfile(source, os.path.join(target, copy))
+
+
 def table(grid: dict, names: list[str]) -> list[dict]:
   budget = int(grid["num_steps"])
   recipe = learning.read_runs(FLAGS.recipe_dir) if os.path.isdir(FLAGS.recipe_dir) else []
   recipe = [r for r in recipe if r["seed"] in grid["seeds"] and r["task"] in grid["tasks"]]
   rows = []
   for name in ["recipe"] + names:
-    runs = recipe if name == "recipe" else (learning.read_runs(os.path.join(FLAGS.runs_dir, name))
-                                            if os.path.isdir(os.path.join(FLAGS.runs_dir, name)) else [])
+    runs = recipe if name == "recipe" else row_runs(name)
+    if name != "recipe":
+      archive(name, runs)
     for task in grid["tasks"]:
       for agent in grid["agents"]:
         at = learning.runs_at(runs, task, agent, "neutral", budget)
@@ -91,10 +123,15 @@ def main(argv):
   unknown = sorted(set(FLAGS.rows or []) - set(grid["rows"]))
   if unknown:
     raise app.UsageError(f"--rows: unknown rows {unknown}; the grid has {', '.join(grid['rows'])}")
+  unknown = sorted(set(FLAGS.agents or []) - set(grid["agents"]))
+  if unknown:
+    raise app.UsageError(f"--agents: unknown agents {unknown}; the grid has {', '.join(grid['agents'])}")
   if FLAGS.run:
     for name in names:
       row = grid["rows"][name]
       for agent in row.get("agents", grid["agents"]):
+        if FLAGS.agents is not None and agent not in FLAGS.agents:
+          continue
         command = sweep_command(grid, name, {**row, "agents": [agent]}) + [f"--config={row_config_flag(row, agent)}"]
         print(" ".join(command), flush=True)
         subprocess.run(command, check=True)

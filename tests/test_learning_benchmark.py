@@ -3,6 +3,7 @@ import csv
 import gzip
 import json
 import os
+import shutil
 import subprocess
 import sys
 
@@ -195,6 +196,18 @@ def test_ablation_table_against_the_recipe(tmp_path):
   # recipe: 60 +- 14.1 (2 seeds), auc (10 + 50) / 2 = 30 and (20 + 70) / 2 = 45 -> 37.5; row: 30, auc 20, -30
   assert "| recipe | walker_walk | sdpg | 2 | 60.0 ± 14.1 | 37.5 ± 10.6 | +0.0 |" in text
   assert "| slow | walker_walk | sdpg | 1 | 30.0 ± 0.0 | 20.0 ± 0.0 | -30.0 |" in text
+  # the row's runs are archived beside the table and read back once the live sweep is gone
+  assert (out / "runs" / "slow" / "walker_walk" / "sdpg_neutral_seed0" / "eval.csv").exists()
+  shutil.rmtree(runs)
+  again = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks", "ablations.py"), f"--grid={grid}",
+                          f"--runs_dir={runs}", f"--recipe_dir={recipe}", f"--table_dir={out}"],
+                         capture_output=True, text=True, cwd=ROOT)
+  assert again.returncode == 0, again.stderr[-2000:]
+  assert "| slow | walker_walk | sdpg | 1 | 30.0 ± 0.0 | 20.0 ± 0.0 | -30.0 |" in (out / "ablations.md").read_text()
+  bad = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks", "ablations.py"), f"--grid={grid}",
+                        f"--runs_dir={runs}", f"--recipe_dir={recipe}", f"--table_dir={out}", "--agents=ddpg"],
+                       capture_output=True, text=True, cwd=ROOT)
+  assert bad.returncode != 0 and "--agents: unknown agents ['ddpg']; the grid has sdpg" in bad.stderr
 
 
 def test_option_update_variants_parse_and_bad_ones_are_refused():
