@@ -306,3 +306,40 @@ def test_twin_generators_are_two_independent_critics_trained_on_the_clipped_targ
   # The evaluation's return samples pool both generators: 2 n sorted samples.
   samples = generate_return_samples(nets, cp, batch.observation, batch.action, 0, 7)
   assert samples.shape == (8, 14) and bool(jnp.all(jnp.diff(samples, axis=-1) >= 0))
+
+
+@pytest.mark.parametrize("dqda_clipping", [None, 1.0])
+def test_actor_on_the_first_generator_reads_generator_0_alone(dqda_clipping):
+  # TD3's actor reads its first critic only: actor_generators="first" must give the actor loss and its gradient
+  # as if the critic were generator 0 alone (its first n columns), and "all" the pooled 2n samples.
+  spec = agent_testing.fake_spec()
+  base = {**TINY.__dict__, "num_critics": 2, "dqda_clipping": dqda_clipping}
+  first, pooled = SDPGConfig(**{**base, "actor_generators": "first"}), SDPGConfig(**base)
+  assert pooled.actor_generators == "all"
+  nets = networks_lib.make_networks(spec, first)
+  pp, cp = nets.policy_init(jax.random.PRNGKey(0)), nets.critic_init(jax.random.PRNGKey(1))
+  batch = agent_testing.random_transitions(spec, 8)
+  q = jax.random.normal(jax.random.PRNGKey(2), (8, 7, 1))
+  a = nets.policy_apply(pp, batch.observation)
+  z = nets.critic_apply(cp, batch.observation, a, q)                           # [8, 14]
+  np.testing.assert_allclose(nets.critic_first_apply(cp, batch.observation, a, q), z[:, :7], rtol=1e-6)
+  cvar = risk.parse("cvar0.3")
+  for config, columns in ((first, slice(0, 7)), (pooled, slice(0, 14))):
+    actor = losses.make_losses(nets, config, cvar).actor
+    # the reference: -CVaR of the chosen samples, through the policy, without the saturation penalty (|u| < 3 here)
+    reference = lambda p: -jnp.mean(cvar.from_samples(
+        nets.critic_apply(cp, batch.observation, nets.policy_apply(p, batch.observation), q)[:, columns]))
+    loss, aux = actor(pp, cp, batch.observation, q)
+    np.testing.assert_allclose(aux["q_risk"], -reference(pp), rtol=1e-5)
+    if dqda_clipping is None:
+      np.testing.assert_allclose(loss, reference(pp), rtol=1e-5)
+    if dqda_clipping is None:   # (with clipping each transition's d rho / d a is clipped first: not this gradient)
+      got = jax.grad(lambda p: actor(p, cp, batch.observation, q)[0])(pp)
+      for g1, g2 in zip(jax.tree.leaves(got), jax.tree.leaves(jax.grad(reference)(pp))):
+        np.testing.assert_allclose(g1, g2, rtol=1e-4, atol=1e-6)
+  if dqda_clipping is not None:  # the learner runs with it (once)
+    learner = SDPGBuilder(first).make_learner(spec, risk.parse("neutral"), 0,
+                                              agent_testing.batch_sampler(spec, first.batch_size))
+    assert np.isfinite(float(learner.step()["actor_loss"]))
+  with pytest.raises(ValueError, match="actor_generators"):
+    SDPGConfig(**{**TINY.__dict__, "actor_generators": "second"})

@@ -11,6 +11,7 @@ ACTION_LAYERS = (1, 2)
 NUM_CRITICS = (1, 2)
 NOISE_MODES = ("add", "concat")
 NORMALIZATIONS = ("none", "layernorm")
+ACTOR_GENERATORS = ("all", "first")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -37,6 +38,11 @@ class SDPGConfig(Validated):
   the Bellman samples of the elementwise minimum of the two target generators' sorted samples (TD3's and SAC's
   pessimistic target, quantile by quantile), and the actor and evaluation use the pooled 2n samples (their mixture).
   It doubles the critic's cost."""
+  actor_generators: str = setting("all", Choice(ACTOR_GENERATORS))
+  """Which generators' samples the actor's risk measure reads when K > 1: "all" (the pooled K n samples, their
+  mixture) or "first" (generator 0's n samples, as TD3's actor reads its first critic only: the other generators are
+  not evaluated in the actor step, which saves their forward and backward passes there). Evaluation and the critic's
+  target are unchanged. Identical for K = 1."""
   target_drop: int = setting(0, Int(low=0, high=10_000))
   """d, TQC's truncation (Kuznetsov et al. 2020) instead of the minimum: the K generators' n target samples each are
   pooled, and the K d largest of the K n are dropped; every generator regresses on the K (n - d) left. 0: the

@@ -95,14 +95,21 @@ class SDPGLosses(NamedTuple):
   action_gradients: Callable  # (policy_params, critic_params, o_tm1, q) -> (d rho / da, d mean / da), [B, A] each
 
 
-def _risk_and_mean(networks, risk_measure, critic_params, o, a, q):
+def actor_critic(networks: SDPGNetworks, config: SDPGConfig) -> Callable:
+  """The samples the actor's objective reads, ``(params, o [B, O], a [B, A], q [B, n, d]) -> z``: every generator's
+  [B, K n] (``actor_generators="all"``) or generator 0's [B, n] (``"first"``)."""
+  return networks.critic_first_apply if config.actor_generators == "first" else networks.critic_apply
+
+
+def _risk_and_mean(critic_apply, risk_measure, critic_params, o, a, q):
   """rho(G(q | o, a)) [B] and, as an aux output, the mean of the samples."""
-  z = networks.critic_apply(critic_params, o, a, q)
+  z = critic_apply(critic_params, o, a, q)
   return conditioning.risk_of_samples(risk_measure, z, o), jnp.mean(z)
 
 
 def make_losses(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMeasure) -> SDPGLosses:
   """Batched losses closing over the networks, the sample count and the actor's risk measure."""
+  actor_apply = actor_critic(networks, config)
 
   def critic(critic_params, target_critic_params, target_policy_params, batch: types.Transition, q_tm1, q_t,
              eps_t=None):
@@ -129,12 +136,12 @@ def make_losses(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMe
     u = networks.policy_pre_tanh(policy_params, o_tm1)
     a = jnp.tanh(u)
     if config.dqda_clipping is None:
-      z = networks.critic_apply(critic_params, o_tm1, a, q)
+      z = actor_apply(critic_params, o_tm1, a, q)
       q_risk = conditioning.risk_of_samples(risk_measure, z, o_tm1)
       losses, q_mean = -q_risk, jnp.mean(z)
     else:
       # The same gradient through rlax's DPG loss, with each transition's d rho / d a clipped to an L2 norm first.
-      q_risk, vjp, q_mean = jax.vjp(lambda a: _risk_and_mean(networks, risk_measure, critic_params, o_tm1, a, q),
+      q_risk, vjp, q_mean = jax.vjp(lambda a: _risk_and_mean(actor_apply, risk_measure, critic_params, o_tm1, a, q),
                                     a, has_aux=True)
       dqda = vjp(jnp.ones_like(q_risk))[0]                                   # [B, A]: rows are independent
       losses = jnp.sum(jax.vmap(rlax.dpg_loss, in_axes=(0, 0, None))(a, dqda, config.dqda_clipping), axis=-1)
@@ -145,7 +152,7 @@ def make_losses(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMe
 
   def action_gradients(policy_params, critic_params, o_tm1, q):
     a = networks.policy_apply(policy_params, o_tm1)
-    z_of = lambda a: networks.critic_apply(critic_params, o_tm1, a, q)              # [B, n]; rows independent
+    z_of = lambda a: actor_apply(critic_params, o_tm1, a, q)                        # [B, n]; rows independent
     risk_grad = jax.grad(lambda a: jnp.sum(conditioning.risk_of_samples(risk_measure, z_of(a), o_tm1)))(a)
     mean_grad = jax.grad(lambda a: jnp.sum(jnp.mean(z_of(a), axis=-1)))(a)
     return risk_grad, mean_grad

@@ -25,12 +25,15 @@ from sdpg_control.specs import EnvironmentSpec
 class SDPGNetworks(NamedTuple):
   """policy_pre_tanh(params, o[..., O]) -> u[..., A]; policy_apply = tanh(policy_pre_tanh) -> a[..., A];
   critic_apply(params, o[B, O], a[B, A], q[B, n, d]) -> z[B, K n]: the K = ``num_critics`` generators' samples side by
-  side (columns k n .. (k + 1) n - 1 are generator k's), all driven by the same noise."""
+  side (columns k n .. (k + 1) n - 1 are generator k's), all driven by the same noise; critic_first_apply(params, o,
+  a, q) -> z[B, n]: generator 0's samples alone, from the same parameters (the others are not evaluated), equal to
+  critic_apply's first n columns."""
   policy_init: Callable
   policy_pre_tanh: Callable
   policy_apply: Callable
   critic_init: Callable
   critic_apply: Callable
+  critic_first_apply: Callable
   noise_dim: int
   act_dim: int
 
@@ -181,8 +184,16 @@ def make_networks(spec: EnvironmentSpec, config: SDPGConfig) -> SDPGNetworks:
         zs.append(generator_fn(o, a, q))
     return jnp.concatenate(zs, -1)
 
+  def critic_first_fn(o, a, q):
+    """o [B, O], a [B, A], q [B, n, d] -> generator 0's z [B, n], under critic_fn's parameter names."""
+    if config.num_critics == 1:
+      return generator_fn(o, a, q)
+    with hk.name_scope("generator_0"):
+      return generator_fn(o, a, q)
+
   policy = hk.without_apply_rng(hk.transform(policy_fn))
   critic = hk.without_apply_rng(hk.transform(critic_fn))
+  critic_first = hk.without_apply_rng(hk.transform(critic_first_fn))
   dummy_o = np.zeros((1, spec.obs_dim), np.float32)
   dummy_a = np.zeros((1, act_dim), np.float32)
   dummy_q = np.zeros((1, 2, d), np.float32)
@@ -192,6 +203,7 @@ def make_networks(spec: EnvironmentSpec, config: SDPGConfig) -> SDPGNetworks:
       policy_apply=lambda params, o: jnp.tanh(policy.apply(params, o)),
       critic_init=jax.jit(lambda key: critic.init(key, dummy_o, dummy_a, dummy_q)),
       critic_apply=critic.apply,
+      critic_first_apply=critic_first.apply,
       noise_dim=d,
       act_dim=act_dim,
   )
