@@ -39,12 +39,16 @@ flags.DEFINE_list("agents", ["sbx_td3", "sbx_ddpg", "sdpg", "d4pg", "sdpg_p2", "
 # 2 at the recipe, 1 at the paper preset). "_k1": one call per update (before fused updates). "_p2": the due updates
 # every 2 agent steps, 2 per call (SB3's train_freq=2, gradient_steps=2; a schedule change, same replay ratio).
 # "_d2": TD3's policy delay 2 (the actor and the targets at every second update; an algorithm option).
+# "sdpg_first": SDPG's actor on its first generator only (TD3's first-critic actor; an algorithm option), and
+# "sdpg_first_d2" with the policy delay as well.
 # Any agent, ours or the peer's, + "_t1": the same process with XLA's single-thread flag (sweep.SINGLE_THREAD_ENV, as
 # the learning sweeps set it). jax 0.10 does not honour it (sdpg_control/experiments/cores.py: only the CPU affinity
 # bounds a process), so "_t1" runs XLA's default pool too; kept so that the earlier results can be rerun.
 OURS = {"sdpg": [], "d4pg": [], "sdpg_k1": ["--updates_per_call=1"], "d4pg_k1": ["--updates_per_call=1"],
         "sdpg_p2": ["--update_period=2"], "d4pg_p2": ["--update_period=2"],
-        "sdpg_d2": ["--config=policy_delay=2"], "d4pg_d2": ["--config=policy_delay=2"]}
+        "sdpg_d2": ["--config=policy_delay=2"], "d4pg_d2": ["--config=policy_delay=2"],
+        "sdpg_first": ["--config=actor_generators=first"],
+        "sdpg_first_d2": ["--config=actor_generators=first,policy_delay=2"]}
 
 
 def known(agent: str) -> bool:
