@@ -225,6 +225,12 @@ def seed_count_label(steps: list, counts: list) -> str:
   return label
 
 
+def curve_colors(rows: list[dict]) -> dict:
+  """{(agent, risk): matplotlib colour}, one colour per curve across every panel (the sorted curves of all tasks
+  take C0, C1, ...), so an agent keeps its colour on a task where another agent has no run."""
+  return {group: f"C{k}" for k, group in enumerate(sorted({(r["agent"], r["risk"]) for r in rows}))}
+
+
 def plot(rows: list[dict], reference: dict, out_png: str, sac: dict = None) -> None:
   """A panel per task: each agent's mean +- std over seeds, and the published D4PG curve (dashed) and SAC curve
   (dotted, where given) up to the runs' furthest step."""
@@ -233,19 +239,21 @@ def plot(rows: list[dict], reference: dict, out_png: str, sac: dict = None) -> N
   import matplotlib.pyplot as plt
   from sdpg_control.experiments import sweep
   tasks = sorted({r["task"] for r in rows})
+  colors = curve_colors(rows)
   fig, axes = plt.subplots(1, len(tasks), figsize=(4.2 * len(tasks), 3.6), squeeze=False)
   for i, task in enumerate(tasks):
     ax = axes[0, i]
     task_rows = [r for r in rows if r["task"] == task]
     limit = max(r["env_steps"] for r in task_rows)
-    for k, (agent, risk) in enumerate(sorted({(r["agent"], r["risk"]) for r in task_rows})):
+    for agent, risk in sorted({(r["agent"], r["risk"]) for r in task_rows}):
+      color = colors[(agent, risk)]
       steps = sorted({r["env_steps"] for r in task_rows if (r["agent"], r["risk"]) == (agent, risk)})
       per_step = [runs_at(rows, task, agent, risk, s) for s in steps]
       x = np.array(steps)
       mean, std = (np.array(c) for c in zip(*(mean_std(v) for v in per_step)))
       label = agent if risk == "neutral" else f"{agent} {risk}"
-      ax.plot(x, mean, color=f"C{k}", label=f"{label} ({seed_count_label(steps, [len(v) for v in per_step])})")
-      ax.fill_between(x, mean - std, mean + std, color=f"C{k}", alpha=0.2)
+      ax.plot(x, mean, color=color, label=f"{label} ({seed_count_label(steps, [len(v) for v in per_step])})")
+      ax.fill_between(x, mean - std, mean + std, color=color, alpha=0.2)
     for published, style, name in ((reference, "k--", "D4PG"), (sac or {}, "k:", "SAC")):
       if not published.get(task):
         continue

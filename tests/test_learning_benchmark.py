@@ -217,3 +217,12 @@ def test_option_update_variants_parse_and_bad_ones_are_refused():
     parse("recipe")
   with pytest.raises(ValueError, match="repeated"):
     parse("a:;a:num_critics=2")
+
+
+def test_an_agent_keeps_its_curve_colour_on_every_panel():
+  learning = load_module()
+  # task a has d4pg only, task b all three: sorted curves d4pg, sbxtd3, sdpg -> C0, C1, C2 on both panels
+  rows = [{"task": "a", "agent": "d4pg", "risk": "neutral"}, {"task": "b", "agent": "sdpg", "risk": "neutral"},
+          {"task": "b", "agent": "sbxtd3", "risk": "neutral"}, {"task": "b", "agent": "d4pg", "risk": "neutral"}]
+  assert learning.curve_colors(rows) == {("d4pg", "neutral"): "C0", ("sbxtd3", "neutral"): "C1",
+                                         ("sdpg", "neutral"): "C2"}
