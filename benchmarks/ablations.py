@@ -11,7 +11,6 @@ Every row's run files are copied to ``<table_dir>/runs/<row>/`` (committed) and 
 longer has the run, as the learning benchmark does with its archive.
 """
 import os
-import shutil
 import subprocess
 import sys
 
@@ -73,11 +72,7 @@ def archive(name: str, runs: list[dict]) -> None:
     target = os.path.join(FLAGS.table_dir, "runs", name, task, os.path.basename(run_dir))
     if os.path.abspath(run_dir) == os.path.abspath(target):
       continue                                                   # already the archived copy
-    os.makedirs(target, exist_ok=True)
-    for source_name, copy in learning.RAW_FILES.items():
-      source = os.path.join(run_dir, source_name)
-      if os.path.exists(source):
-        shutil.copyfile(source, os.path.join(target, copy))
+    learning.copy_run_files(run_dir, target)
 
 
 def table(grid: dict, names: list[str]) -> list[dict]:

@@ -59,6 +59,15 @@ flags.DEFINE_string("sac_reference", os.path.join(os.path.dirname(ROOT), "shared
                     "Published SAC scores (SimBa release CSV: task, seed, frames, return); empty to leave out.")
 
 
+def copy_run_files(run_dir: str, target: str) -> None:
+  """Copies a run folder's RAW_FILES (those it has) into ``target`` (created), under their archive names."""
+  os.makedirs(target, exist_ok=True)
+  for name, copy in RAW_FILES.items():
+    source = os.path.join(run_dir, name)
+    if os.path.exists(source):
+      shutil.copyfile(source, os.path.join(target, copy))
+
+
 def parse_sweeps(main_dir: str, extra: list[str]) -> list[tuple[str, str]]:
   """[(label, folder)]: the main sweep unlabelled, then each ``label:folder`` (or ``folder``) of ``extra``."""
   out = [("", main_dir)]
@@ -328,11 +337,7 @@ def main(argv):
     target = os.path.join(FLAGS.out_dir, "runs", task, sweep.run_name(agent, risk_spec, seed))
     if os.path.abspath(run_dir) == os.path.abspath(target):
       continue                                                   # an archived run: already here
-    os.makedirs(target, exist_ok=True)
-    for name, copy in RAW_FILES.items():
-      source = os.path.join(run_dir, name)
-      if os.path.exists(source):
-        shutil.copyfile(source, os.path.join(target, copy))
+    copy_run_files(run_dir, target)
   import jax
   timing = loop_timing(rows)
   command = " ".join(["python benchmarks/learning.py", f"--sweep_dir={FLAGS.sweep_dir}"]
