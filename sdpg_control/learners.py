@@ -31,6 +31,20 @@ def hold_actor(state, critic_params):
   return state.policy_params, state.policy_opt_state, state.target_policy_params, state.target_critic_params
 
 
+def apply_actor_step(policy_opt, state, critic_params, policy_grads, tau, actor_loss, actor_aux):
+  """The ``step`` of :func:`every` after the actor's gradient: one optimiser step of the actor from ``state``'s
+  parameters, then the Polyak update of both targets by ``tau`` towards the new actor and ``critic_params`` (``tau``
+  None: the targets as they were, for a caller's periodic copy). Returns :func:`hold_actor`'s four trees and the
+  step's metrics (``actor_loss``, the auxiliaries ``actor_aux``, ``policy_grad_norm``)."""
+  policy_updates, policy_opt_state = policy_opt.update(policy_grads, state.policy_opt_state)
+  policy_params = optax.apply_updates(state.policy_params, policy_updates)
+  targets = (state.target_policy_params, state.target_critic_params)
+  if tau is not None:
+    targets = optax.incremental_update((policy_params, critic_params), targets, tau)
+  return ((policy_params, policy_opt_state, *targets),
+          {"actor_loss": actor_loss, **actor_aux, "policy_grad_norm": optax.tree.norm(policy_grads)})
+
+
 def update_metrics(critic_loss, critic_aux, critic_grads, actor_metrics) -> dict:
   """One update's metrics: the critic's loss, auxiliaries and gradient norm, and the actor step's metrics
   (``actor_loss``, ``policy_grad_norm`` and its auxiliaries; zeros on a held step)."""

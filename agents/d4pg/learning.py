@@ -54,13 +54,9 @@ def make_update(networks: D4PGNetworks, config: D4PGConfig, risk_measure: RiskMe
     def actor_step(state, critic_params):
       (actor_loss, actor_aux), policy_grads = jax.value_and_grad(losses.actor, has_aux=True)(
           state.policy_params, state.critic_params, batch.observation)
-      policy_updates, policy_opt_state = policy_opt.update(policy_grads, state.policy_opt_state)
-      policy_params = optax.apply_updates(state.policy_params, policy_updates)
-      targets = (state.target_policy_params, state.target_critic_params)
-      if config.target_update_tau is not None:   # Polyak targets move with the actor step (TD3's delay)
-        targets = optax.incremental_update((policy_params, critic_params), targets, config.target_update_tau)
-      return ((policy_params, policy_opt_state, *targets),
-              {"actor_loss": actor_loss, **actor_aux, "policy_grad_norm": optax.tree.norm(policy_grads)})
+      # Polyak targets move with the actor step (TD3's delay); a periodic copy (tau None) below
+      return learners.apply_actor_step(policy_opt, state, critic_params, policy_grads, config.target_update_tau,
+                                       actor_loss, actor_aux)
 
     (policy_params, policy_opt_state, target_policy, target_critic), actor_metrics = learners.every(
         config.policy_delay, steps, actor_step, learners.hold_actor, state, critic_params)

@@ -93,13 +93,8 @@ def make_update(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMe
     def actor_and_targets(state, critic_params):
       (actor_loss, actor_aux), policy_grads = jax.value_and_grad(losses.actor, has_aux=True)(
           state.policy_params, state.critic_params, transitions.observation, q_actor)
-      policy_updates, policy_opt_state = policy_opt.update(policy_grads, state.policy_opt_state)
-      policy_params = optax.apply_updates(state.policy_params, policy_updates)
-      target_policy, target_critic = optax.incremental_update(
-          (policy_params, critic_params), (state.target_policy_params, state.target_critic_params),
-          config.target_update_tau)
-      return ((policy_params, policy_opt_state, target_policy, target_critic),
-              {"actor_loss": actor_loss, **actor_aux, "policy_grad_norm": optax.tree.norm(policy_grads)})
+      return learners.apply_actor_step(policy_opt, state, critic_params, policy_grads, config.target_update_tau,
+                                       actor_loss, actor_aux)
 
     (policy_params, policy_opt_state, target_policy, target_critic), actor_metrics = learners.every(
         config.policy_delay, steps, actor_and_targets, learners.hold_actor, state, critic_params)
