@@ -63,10 +63,8 @@ class JaxLearner(core.Learner):
   def __init__(self, update: UpdateFn, initial_state: NamedTuple, sample: Callable[[], types.Transition],
                variables: Mapping[str, Callable[[Any], Any]], diagnostics: Optional[Callable] = None,
                updates_per_call: int = 1):
-    self._update = jax.jit(update)
-    # K updates in one jitted call: ``lax.scan`` of the same update over K batches stacked on the host, drawn in the
-    # order K step() calls would draw them, so the result is the same computation (tests/test_fused_updates.py).
-    self._fused_update = jax.jit(lambda state, batches: jax.lax.scan(update, state, batches))
+    self._update_fn = update
+    self.donate_state = False
     self.updates_per_call = updates_per_call
     self._diagnostics = None if diagnostics is None else jax.jit(diagnostics)
     self._last_batch = None
@@ -87,6 +85,27 @@ class JaxLearner(core.Learner):
   def _after_updates(self, num_updates: int, metrics: Mapping[str, Any], stacked: bool) -> None:
     """A hook after each jitted call of ``num_updates`` updates (``metrics``: device arrays, stacked [K] when
     ``stacked``); nothing by default. Reading a metric here waits for the update: do it rarely."""
+
+  @property
+  def donate_state(self) -> bool:
+    """Whether the jitted updates donate the old state's buffers to the new state (``jax.jit``'s
+    ``donate_argnums``), so XLA can write the new parameters and optimiser moments in place instead of into fresh
+    buffers. The computation is the same; what changes is that arrays taken from :attr:`state` or
+    :meth:`get_variables` before an update are deleted by it (copy them, as :meth:`save` does, to keep them)."""
+    return self._donate_state
+
+  @donate_state.setter
+  def donate_state(self, donate: bool) -> None:
+    if not isinstance(donate, (bool, np.bool_)):
+      raise ValueError(f"donate_state = {donate!r} is not allowed; allowed: True or False")
+    self._donate_state = bool(donate)
+    donate_argnums = (0,) if self._donate_state else ()
+    update = self._update_fn
+    self._update = jax.jit(update, donate_argnums=donate_argnums)
+    # K updates in one jitted call: ``lax.scan`` of the same update over K batches stacked on the host, drawn in the
+    # order K step() calls would draw them, so the result is the same computation (tests/test_fused_updates.py).
+    self._fused_update = jax.jit(lambda state, batches: jax.lax.scan(update, state, batches),
+                                 donate_argnums=donate_argnums)
 
   @property
   def updates_per_call(self) -> int:
@@ -133,7 +152,7 @@ class JaxLearner(core.Learner):
     return [self._variables[name](self._state) for name in names]
 
   def save(self) -> Any:
-    return jax.tree_util.tree_map(np.asarray, self._state)
+    return jax.tree_util.tree_map(np.array, self._state)   # copies: valid after later (donating) updates
 
   def restore(self, state: Any) -> None:
     expected = jax.tree_util.tree_structure(self._state)
@@ -144,4 +163,4 @@ class JaxLearner(core.Learner):
       if np.shape(a) != np.shape(b):
         raise ValueError(f"learner checkpoint has an array of shape {np.shape(b)} where {np.shape(a)} is expected "
                          "(different network sizes?)")
-    self._state = jax.tree_util.tree_map(jax.numpy.asarray, state)
+    self._state = jax.tree_util.tree_map(jax.numpy.array, state)   # its own copy (a donating update deletes it)

@@ -168,3 +168,29 @@ def test_learner_rows_split_the_due_updates_at_the_log_step():
     actor.update()
   assert learner.calls == [2, 1, 1, 2]
   assert [(r["learner_steps"], r["loss"]) for r in rows.rows] == [(3, 3.0), (6, 6.0)]
+
+
+@pytest.mark.parametrize("agent", ["sdpg_twin_smoothed_delayed", "d4pg_delayed"])
+def test_donated_state_gives_the_same_updates(agent):
+  """donate_state=True computes the same state and metrics, single and fused; a checkpoint taken before later
+  updates stays intact, and an array taken from the state before an update is deleted by it (the documented cost)."""
+  plain, donating = _learner(agent, updates_per_call=2), _learner(agent, updates_per_call=2)
+  donating.donate_state = True
+  kept = donating.get_variables(["policy"])[0]
+  for learner in (plain, donating):
+    learner.step()
+    learner.step_many(5)                 # 5 = 2 * 2 + 1: two fused calls and a single one
+  _assert_trees_close(plain.state, donating.state)
+  leaf = jax.tree_util.tree_leaves(kept)[0]
+  assert leaf.is_deleted()
+  saved = donating.save()
+  before = [np.array(x) for x in jax.tree_util.tree_leaves(saved)]
+  donating.step_many(3)
+  for x, y in zip(jax.tree_util.tree_leaves(saved), before):
+    np.testing.assert_array_equal(x, y)
+  donating.restore(saved)                # the restored state is the learner's own copy
+  donating.step()
+  for x, y in zip(jax.tree_util.tree_leaves(saved), before):
+    np.testing.assert_array_equal(x, y)
+  with pytest.raises(ValueError, match="donate_state = 1 is not allowed"):
+    donating.donate_state = 1
