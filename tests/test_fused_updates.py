@@ -88,12 +88,14 @@ def test_resolved_updates_per_call_is_the_updates_per_agent_step(tmp_path):
   assert experiment.learner.updates_per_call == 2
 
 
-def _run(workdir, updates_per_call):
+def _run(workdir, updates_per_call, donate_state=True):
   config = ExperimentConfig(task="cartpole_balance", agent="d4pg", num_steps=200, eval_every=10 ** 6,
                             eval_episodes=1, min_replay_size=20, checkpoint_every=10 ** 6, time_limit=1.0,
                             learner_log_every=5, action_repeat=2, updates_per_frame=1.5,
                             updates_per_call=updates_per_call)
   experiment = Experiment(config, agents.make_builder("d4pg", D4PG_TINY), str(workdir), progress=False)
+  assert experiment.learner.donate_state            # the loop's default
+  experiment.learner.donate_state = donate_state
   experiment.run()
   experiment._logs["learner"].close()
   with open(workdir / "learner.csv", newline="") as f:
@@ -194,3 +196,13 @@ def test_donated_state_gives_the_same_updates(agent):
     np.testing.assert_array_equal(x, y)
   with pytest.raises(ValueError, match="donate_state = 1 is not allowed"):
     donating.donate_state = 1
+
+
+def test_experiment_with_donated_state_trains_as_without(tmp_path):
+  """The training loop's default (donating updates, the actor reading the variables at every action, evaluation
+  and the learner rows in between) gives the same run as plain updates."""
+  plain, plain_rows = _run(tmp_path / "plain", 2, donate_state=False)
+  donated, donated_rows = _run(tmp_path / "donated", 2)
+  _assert_trees_close(plain.learner.state, donated.learner.state)
+  assert [r["critic_loss"] for r in plain_rows] == [r["critic_loss"] for r in donated_rows]
+  assert (tmp_path / "plain" / "eval.csv").read_text() == (tmp_path / "donated" / "eval.csv").read_text()

@@ -146,6 +146,10 @@ class Experiment:
                                         lambda: sample_levels(self.replay.sample(batch_size)))
     if hasattr(self.learner, "updates_per_call"):
       self.learner.updates_per_call = config.resolved_updates_per_call
+    if hasattr(self.learner, "donate_state"):
+      # The loop takes the policy's variables afresh at every action and copies what it saves, so the updates can
+      # write the new state into the old one's buffers (the same updates; 2% less update time, donation_update.py).
+      self.learner.donate_state = True
     self.actor = actors.FeedForwardActor(builder.make_policy(self.spec, evaluation=False), self.learner, seed + 1,
                                          self.adder)
     self.eval_actor = actors.FeedForwardActor(builder.make_policy(self.spec, evaluation=True), self.learner,
