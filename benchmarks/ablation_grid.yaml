@@ -4,7 +4,9 @@
 #   .venv/bin/python benchmarks/ablations.py --grid=benchmarks/ablation_grid.yaml           # the table only
 # The "recipe" row is the learning benchmark's own runs (runs/learning, seeds 0 and 1). Rows run in this order, so a
 # partial run has the most informative rows first. A row's keys: config (a --config string for both agents, or a
-# mapping agent -> string), and any launch/sweep.py grid key (preset, action_repeat, updates_per_frame).
+# mapping agent -> string), any launch/sweep.py grid key (preset, action_repeat, updates_per_frame), and sweep_dir
+# (train and read the row in that sweep instead of runs/ablations/<row>: the paper preset's row is the learning
+# benchmark's paper sweep, benchmarks/learning_grid_paper.yaml, on these tasks and seeds).
 tasks: [walker_walk, cheetah_run]
 agents: [sdpg, d4pg]
 seeds: [0, 1]
@@ -21,4 +23,4 @@ rows:
   # not a default removed but a lead: on the one-step bandit SDPG's generator grew its tail only with a faster critic
   sdpg_critic_lr_1e-3: {agents: [sdpg], config: {sdpg: "critic_learning_rate=1e-3"}}
   sdpg_no_dqda_clipping: {agents: [sdpg], config: {sdpg: "dqda_clipping=none"}}
-  paper_preset: {preset: paper}
+  paper_preset: {preset: paper, sweep_dir: runs/learning_paper}

@@ -36,10 +36,16 @@ flags.DEFINE_list("agents", None, "With --run, train only these agents' runs of 
 flags.DEFINE_integer("num_cpus", None, "CPUs of the local Ray for each row's sweep (default: all).")
 
 
+def row_dir(name: str, row: dict) -> str:
+  """Where row ``name``'s sweep lives: ``<runs_dir>/<row>``, or the row's own ``sweep_dir`` (a sweep it shares, as
+  the paper preset's row shares the learning benchmark's paper sweep, runs/learning_paper)."""
+  return row.get("sweep_dir") or os.path.join(FLAGS.runs_dir, name)
+
+
 def sweep_command(grid: dict, name: str, row: dict) -> list[str]:
   """The launch/sweep.py command line that trains row ``name``."""
   command = [sys.executable, os.path.join(ROOT, "launch", "sweep.py"),
-             f"--sweep_dir={os.path.join(FLAGS.runs_dir, name)}", f"--tasks={','.join(grid['tasks'])}", f"--agents={','.join(row.get('agents', grid['agents']))}",
+             f"--sweep_dir={row_dir(name, row)}", f"--tasks={','.join(grid['tasks'])}", f"--agents={','.join(row.get('agents', grid['agents']))}",
              f"--seeds={','.join(str(s) for s in grid['seeds'])}", f"--num_steps={grid['num_steps']}",
              "--eval_every=10000", "--eval_episodes=10", "--checkpoint_every=10000"]
   for key in ("preset", "action_repeat", "updates_per_frame"):
@@ -55,9 +61,9 @@ def row_config_flag(row: dict, agent: str):
   return config.get(agent, "") if isinstance(config, dict) else config
 
 
-def row_runs(name: str) -> list[dict]:
+def row_runs(name: str, row: dict) -> list[dict]:
   """Row ``name``'s evaluation rows: its live sweep's runs, and the archived copies of runs the sweep lacks."""
-  live_dir, archive_dir = os.path.join(FLAGS.runs_dir, name), os.path.join(FLAGS.table_dir, "runs", name)
+  live_dir, archive_dir = row_dir(name, row), os.path.join(FLAGS.table_dir, "runs", name)
   runs = learning.read_runs(live_dir) if os.path.isdir(live_dir) else []
   key = lambda r: (r["task"], r["agent"], r["risk"], r["seed"])
   live = {key(r) for r in runs}
@@ -81,7 +87,7 @@ def table(grid: dict, names: list[str]) -> list[dict]:
   recipe = [r for r in recipe if r["seed"] in grid["seeds"] and r["task"] in grid["tasks"]]
   rows = []
   for name in ["recipe"] + names:
-    runs = recipe if name == "recipe" else row_runs(name)
+    runs = recipe if name == "recipe" else row_runs(name, grid["rows"][name])
     if name != "recipe":
       archive(name, runs)
     for task in grid["tasks"]:

@@ -184,9 +184,13 @@ def test_ablation_table_against_the_recipe(tmp_path):
   write_run(recipe, "walker_walk", "sdpg_neutral_seed0", [0.0, 10.0, 50.0])
   write_run(recipe, "walker_walk", "sdpg_neutral_seed1", [0.0, 20.0, 70.0])
   write_run(os.path.join(runs, "slow"), "walker_walk", "sdpg_neutral_seed0", [0.0, 10.0, 30.0])
+  # a row in a sweep it shares (sweep_dir): seed 1 at 80 -> +20
+  shared = str(tmp_path / "learning_paper")
+  write_run(shared, "walker_walk", "sdpg_neutral_seed1", [0.0, 40.0, 80.0])
   grid = tmp_path / "grid.yaml"
   grid.write_text("tasks: [walker_walk]\nagents: [sdpg]\nseeds: [0, 1]\nnum_steps: 20000\n"
-                  "rows:\n  slow: {config: 'policy_learning_rate=1e-5'}\n")
+                  "rows:\n  slow: {config: 'policy_learning_rate=1e-5'}\n"
+                  f"  paper: {{preset: paper, sweep_dir: '{shared}'}}\n")
   out = tmp_path / "table"
   result = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks", "ablations.py"), f"--grid={grid}",
                            f"--runs_dir={runs}", f"--recipe_dir={recipe}", f"--table_dir={out}"],
@@ -196,6 +200,9 @@ def test_ablation_table_against_the_recipe(tmp_path):
   # recipe: 60 +- 14.1 (2 seeds), auc (10 + 50) / 2 = 30 and (20 + 70) / 2 = 45 -> 37.5; row: 30, auc 20, -30
   assert "| recipe | walker_walk | sdpg | 2 | 60.0 ± 14.1 | 37.5 ± 10.6 | +0.0 |" in text
   assert "| slow | walker_walk | sdpg | 1 | 30.0 ± 0.0 | 20.0 ± 0.0 | -30.0 |" in text
+  # paper: 80, auc (40 + 80) / 2 = 60, 80 - 60 = +20
+  assert "| paper | walker_walk | sdpg | 1 | 80.0 ± 0.0 | 60.0 ± 0.0 | +20.0 |" in text
+  assert (out / "runs" / "paper" / "walker_walk" / "sdpg_neutral_seed1" / "eval.csv").exists()
   # the row's runs are archived beside the table and read back once the live sweep is gone
   assert (out / "runs" / "slow" / "walker_walk" / "sdpg_neutral_seed0" / "eval.csv").exists()
   shutil.rmtree(runs)
