@@ -6,7 +6,9 @@
 Each row is a ``launch/sweep.py`` sweep in ``<runs_dir>/<row>/`` (the same tasks, seeds, budget and evaluation as
 ``benchmarks/learning_grid.yaml``, with the row's changes); the "recipe" row reads the learning benchmark's sweep.
 The table (``<table_dir>/ablations.csv`` and ``.md``): per row, task and agent, the mean +- std over seeds of the
-evaluation return at the budget and of the area under the curve up to it, with the change against the recipe.
+evaluation return at the budget and of the area under the curve up to it, with the change against the row's baseline:
+the recipe, or the row the grid names as its ``baseline`` (rows measured against an earlier recipe, e.g. one whose
+action repeat was 2, keep that recipe's runs as a row and compare with it).
 Every row's run files are copied to ``<table_dir>/runs/<row>/`` (committed) and read back where ``<runs_dir>`` no
 longer has the run, as the learning benchmark does with its archive.
 """
@@ -81,38 +83,56 @@ def archive(name: str, runs: list[dict]) -> None:
     learning.copy_run_files(run_dir, target)
 
 
+def check_baselines(grid: dict) -> None:
+  """Every row's ``baseline`` is "recipe" or another row of the grid that has no baseline of its own."""
+  for name, row in grid["rows"].items():
+    base = row.get("baseline", "recipe")
+    if base != "recipe" and (base not in grid["rows"] or "baseline" in grid["rows"][base] or base == name):
+      raise app.UsageError(f"row {name}: baseline {base!r} must be 'recipe' or another row without a baseline of "
+                           f"its own; the grid's rows are {', '.join(grid['rows'])}")
+
+
 def table(grid: dict, names: list[str]) -> list[dict]:
   budget = int(grid["num_steps"])
   recipe = learning.read_runs(FLAGS.recipe_dir) if os.path.isdir(FLAGS.recipe_dir) else []
   recipe = [r for r in recipe if r["seed"] in grid["seeds"] and r["task"] in grid["tasks"]]
+  cache = {"recipe": recipe}
+
+  def runs_of(name: str) -> list[dict]:
+    if name not in cache:
+      cache[name] = row_runs(name, grid["rows"][name])
+      archive(name, cache[name])
+    return cache[name]
+
   rows = []
   for name in ["recipe"] + names:
-    runs = recipe if name == "recipe" else row_runs(name, grid["rows"][name])
-    if name != "recipe":
-      archive(name, runs)
+    runs = runs_of(name)
+    base_name = "recipe" if name == "recipe" else grid["rows"][name].get("baseline", "recipe")
+    base_runs = runs_of(base_name)
     for task in grid["tasks"]:
       for agent in grid["agents"]:
         at = learning.runs_at(runs, task, agent, "neutral", budget)
         auc = learning.runs_auc(runs, task, agent, "neutral", budget)
-        base = learning.runs_at(recipe, task, agent, "neutral", budget)
+        base = learning.runs_at(base_runs, task, agent, "neutral", budget)
         mean, std = learning.mean_std(at)
         auc_mean, auc_std = learning.mean_std(auc)
         rows.append({"row": name, "task": task, "agent": agent, "seeds": len(at), "return_mean": mean,
-                     "return_std": std, "auc_mean": auc_mean, "auc_std": auc_std,
-                     "change_vs_recipe": mean - learning.mean_std(base)[0] if len(at) and len(base) else float("nan")})
+                     "return_std": std, "auc_mean": auc_mean, "auc_std": auc_std, "baseline": base_name,
+                     "change_vs_baseline": mean - learning.mean_std(base)[0] if len(at) and len(base)
+                     else float("nan")})
   return rows
 
 
 def markdown(rows: list[dict], budget: int) -> str:
-  lines = [f"| row | task | agent | seeds | return at {budget // 1000}k | auc | change vs recipe |",
-           "|---|---|---|---|---|---|---|"]
+  lines = [f"| row | task | agent | seeds | return at {budget // 1000}k | auc | change | against |",
+           "|---|---|---|---|---|---|---|---|"]
   for r in rows:
     if r["seeds"] == 0:
-      lines.append(f"| {r['row']} | {r['task']} | {r['agent']} | 0 | - | - | - |")
+      lines.append(f"| {r['row']} | {r['task']} | {r['agent']} | 0 | - | - | - | {r['baseline']} |")
       continue
-    change = "" if np.isnan(r["change_vs_recipe"]) else f"{r['change_vs_recipe']:+.1f}"
+    change = "" if np.isnan(r["change_vs_baseline"]) else f"{r['change_vs_baseline']:+.1f}"
     lines.append(f"| {r['row']} | {r['task']} | {r['agent']} | {r['seeds']} | {r['return_mean']:.1f} ± "
-                 f"{r['return_std']:.1f} | {r['auc_mean']:.1f} ± {r['auc_std']:.1f} | {change} |")
+                 f"{r['return_std']:.1f} | {r['auc_mean']:.1f} ± {r['auc_std']:.1f} | {change} | {r['baseline']} |")
   return "\n".join(lines) + "\n"
 
 
@@ -124,6 +144,7 @@ def main(argv):
   unknown = sorted(set(FLAGS.rows or []) - set(grid["rows"]))
   if unknown:
     raise app.UsageError(f"--rows: unknown rows {unknown}; the grid has {', '.join(grid['rows'])}")
+  check_baselines(grid)
   unknown = sorted(set(FLAGS.agents or []) - set(grid["agents"]))
   if unknown:
     raise app.UsageError(f"--agents: unknown agents {unknown}; the grid has {', '.join(grid['agents'])}")

@@ -186,11 +186,14 @@ def test_ablation_table_against_the_recipe(tmp_path):
   write_run(os.path.join(runs, "slow"), "walker_walk", "sdpg_neutral_seed0", [0.0, 10.0, 30.0])
   # a row in a sweep it shares (sweep_dir): seed 1 at 80 -> +20
   shared = str(tmp_path / "learning_paper")
+  # a row against another row (baseline): "slower" seed 0 at 20 against "slow"'s 30 -> -10
+  write_run(os.path.join(runs, "slower"), "walker_walk", "sdpg_neutral_seed0", [0.0, 5.0, 20.0])
   write_run(shared, "walker_walk", "sdpg_neutral_seed1", [0.0, 40.0, 80.0])
   grid = tmp_path / "grid.yaml"
   grid.write_text("tasks: [walker_walk]\nagents: [sdpg]\nseeds: [0, 1]\nnum_steps: 20000\n"
                   "rows:\n  slow: {config: 'policy_learning_rate=1e-5'}\n"
-                  f"  paper: {{preset: paper, sweep_dir: '{shared}'}}\n")
+                  f"  paper: {{preset: paper, sweep_dir: '{shared}'}}\n"
+                  "  slower: {config: 'policy_learning_rate=1e-6', baseline: slow}\n")
   out = tmp_path / "table"
   result = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks", "ablations.py"), f"--grid={grid}",
                            f"--runs_dir={runs}", f"--recipe_dir={recipe}", f"--table_dir={out}"],
@@ -198,10 +201,12 @@ def test_ablation_table_against_the_recipe(tmp_path):
   assert result.returncode == 0, result.stderr[-2000:]
   text = (out / "ablations.md").read_text()
   # recipe: 60 +- 14.1 (2 seeds), auc (10 + 50) / 2 = 30 and (20 + 70) / 2 = 45 -> 37.5; row: 30, auc 20, -30
-  assert "| recipe | walker_walk | sdpg | 2 | 60.0 ± 14.1 | 37.5 ± 10.6 | +0.0 |" in text
-  assert "| slow | walker_walk | sdpg | 1 | 30.0 ± 0.0 | 20.0 ± 0.0 | -30.0 |" in text
+  assert "| recipe | walker_walk | sdpg | 2 | 60.0 ± 14.1 | 37.5 ± 10.6 | +0.0 | recipe |" in text
+  assert "| slow | walker_walk | sdpg | 1 | 30.0 ± 0.0 | 20.0 ± 0.0 | -30.0 | recipe |" in text
   # paper: 80, auc (40 + 80) / 2 = 60, 80 - 60 = +20
-  assert "| paper | walker_walk | sdpg | 1 | 80.0 ± 0.0 | 60.0 ± 0.0 | +20.0 |" in text
+  assert "| paper | walker_walk | sdpg | 1 | 80.0 ± 0.0 | 60.0 ± 0.0 | +20.0 | recipe |" in text
+  # slower: 20, auc (5 + 20) / 2 = 12.5, 20 - 30 = -10 against slow
+  assert "| slower | walker_walk | sdpg | 1 | 20.0 ± 0.0 | 12.5 ± 0.0 | -10.0 | slow |" in text
   assert (out / "runs" / "paper" / "walker_walk" / "sdpg_neutral_seed1" / "eval.csv").exists()
   # the row's runs are archived beside the table and read back once the live sweep is gone
   assert (out / "runs" / "slow" / "walker_walk" / "sdpg_neutral_seed0" / "eval.csv").exists()
@@ -210,11 +215,16 @@ def test_ablation_table_against_the_recipe(tmp_path):
                           f"--runs_dir={runs}", f"--recipe_dir={recipe}", f"--table_dir={out}"],
                          capture_output=True, text=True, cwd=ROOT)
   assert again.returncode == 0, again.stderr[-2000:]
-  assert "| slow | walker_walk | sdpg | 1 | 30.0 ± 0.0 | 20.0 ± 0.0 | -30.0 |" in (out / "ablations.md").read_text()
+  assert "| slow | walker_walk | sdpg | 1 | 30.0 ± 0.0 | 20.0 ± 0.0 | -30.0 | recipe |" in (out / "ablations.md").read_text()
   bad = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks", "ablations.py"), f"--grid={grid}",
                         f"--runs_dir={runs}", f"--recipe_dir={recipe}", f"--table_dir={out}", "--agents=ddpg"],
                        capture_output=True, text=True, cwd=ROOT)
   assert bad.returncode != 0 and "--agents: unknown agents ['ddpg']; the grid has sdpg" in bad.stderr
+  grid.write_text(grid.read_text().replace("baseline: slow", "baseline: fast"))
+  bad = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks", "ablations.py"), f"--grid={grid}",
+                        f"--runs_dir={runs}", f"--recipe_dir={recipe}", f"--table_dir={out}"],
+                       capture_output=True, text=True, cwd=ROOT)
+  assert bad.returncode != 0 and "row slower: baseline 'fast' must be 'recipe' or another row" in bad.stderr
 
 
 def test_option_update_variants_parse_and_bad_ones_are_refused():
