@@ -4,17 +4,22 @@
 #   .venv/bin/python benchmarks/ablations.py --grid=benchmarks/ablation_grid.yaml           # the table only
 # The "recipe" row is the learning benchmark's own runs (runs/learning, seeds 0 and 1). Rows run in this order, so a
 # partial run has the most informative rows first. A row's keys: config (a --config string for both agents, or a
-# mapping agent -> string), any launch/sweep.py grid key (preset, action_repeat, updates_per_frame), and sweep_dir
+# mapping agent -> string), any launch/sweep.py grid key (preset, action_repeat, updates_per_frame), sweep_dir
 # (train and read the row in that sweep instead of runs/ablations/<row>: the paper preset's row is the learning
-# benchmark's paper sweep, benchmarks/learning_grid_paper.yaml, on these tasks and seeds).
+# benchmark's paper sweep, benchmarks/learning_grid_paper.yaml, on these tasks and seeds) and baseline (the row it is
+# compared with, default the recipe).
+# The recipe had action repeat 2 until 2026-12-22, when the action_repeat row measured 1 better (D4PG, both tasks):
+# action_repeat_2 is that recipe (the learning benchmark's seeds 0-1 of then, benchmarks/results/learning_action_repeat_2),
+# and the rows measured against it keep action repeat 2 and compare with it.
 tasks: [walker_walk, cheetah_run]
 agents: [sdpg, d4pg]
 seeds: [0, 1]
 num_steps: 100000
 rows:
-  lr_1e-4: {config: "policy_learning_rate=1e-4,critic_learning_rate=1e-4"}
-  action_repeat_1: {action_repeat: 1}
-  no_layernorm: {config: {sdpg: "network=mlp,normalization=none", d4pg: "network=mlp"}}
+  action_repeat_2: {action_repeat: 2}
+  lr_1e-4: {config: "policy_learning_rate=1e-4,critic_learning_rate=1e-4", action_repeat: 2, baseline: action_repeat_2}
+  no_layernorm: {config: {sdpg: "network=mlp,normalization=none", d4pg: "network=mlp"}, action_repeat: 2,
+                 baseline: action_repeat_2}
   no_pre_tanh_penalty: {config: "pre_tanh_penalty=0"}
   n_step_5: {config: "n_step=5"}
   updates_per_frame_0.5: {updates_per_frame: 0.5}

@@ -1,5 +1,5 @@
 # The learning benchmark (issue 15): SDPG and D4PG at the Control Suite recipe (launch/run.py's defaults, the
-# `control` preset: action repeat 2, 1 update per frame, 256-256 layer-normalised networks, Adam 3e-4, n-step 3,
+# `control` preset: no action repeat (2 until 2026-12-22), 1 update per frame, 256-256 layer-normalised networks, Adam 3e-4, n-step 3,
 # exploration 0.2, Polyak 0.005, the pre-tanh saturation penalty; SDPG: two generators, the action at layer 1),
 # neutral risk, 4 tasks x 3 seeds, 100k frames.
 #   .venv/bin/python launch/sweep.py --sweep_dir=runs/learning --grid=benchmarks/learning_grid.yaml

@@ -10,7 +10,7 @@
 #   LEARNING_STEPS  frames per run (default 100000); 250000 extends finished 100k runs from their last checkpoint
 #   LEARNING_CPU    pin the runs to this core (two queues on two cores: LEARNING_CPU=0 and 1, 1.18x their frames/s)
 #   LEARNING_FLAGS  more launch/run.py flags, after the queue's own (so they win), e.g. the ablation's
-#                   "--action_repeat=1" or "--config=network=mlp"; give the same ones again when a queue resumes
+#                   "--action_repeat=2" or "--config=network=mlp"; give the same ones again when a queue resumes
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ "$#" -lt 3 ]; then

@@ -10,9 +10,10 @@ actor: the level rides in the observation and every replay batch is relabelled w
 within each of ``--rounds`` rounds so that the specs see the same machine load.
 
 ``--preset=paper`` (the default): 400-300, batch 256, 51 samples / atoms, no action repeat; ``--preset=control``:
-the recipe (256-256 LayerNorm, action repeat 2). At each replay ratio (updates per frame; 0.125 is Acme's
+the recipe (256-256 LayerNorm, no action repeat since 2026-12-22; ``--action_repeat=2`` is the repeat its earlier
+results had). At each replay ratio (updates per frame; 0.125 is Acme's
 samples_per_insert = 32 at batch 256 and no repeat) and each K (``--updates_per_call``: updates per jitted call;
-auto = the updates due at each update time, 2 at the recipe). Each measurement warms up for ``--warmup`` frames
+auto = the updates due at each update time: 1 per agent step at the recipe, 2 at action repeat 2). Each measurement warms up for ``--warmup`` frames
 (learning starts at 1000 transitions, and the first updates compile), then times ``--steps`` more frames of
 ``Experiment.run`` (no evaluation, no checkpoint in the window). "acting" includes the n-step adder; "other" is
 the wall time not spent in the environment, acting or updates: the loop itself, the episode logging, the rate
@@ -34,7 +35,8 @@ FLAGS = flags.FLAGS
 flags.DEFINE_list("agents", ["sdpg", "d4pg"], "Agents.")
 flags.DEFINE_list("updates_per_frame", ["1.0", "0.125"], "Replay ratios (updates per frame).")
 flags.DEFINE_enum("preset", "paper", ["paper", "control"], "The agents' and the experiment's preset: paper (400-300, "
-                  "no action repeat) or control (the recipe: 256-256 LayerNorm, action repeat 2).")
+                  "no action repeat) or control (the recipe: 256-256 LayerNorm, no action repeat).")
+flags.DEFINE_integer("action_repeat", None, "Frames each action is held for (default: the preset's, 1 for both).")
 flags.DEFINE_list("updates_per_call", ["auto"], "K values to measure (auto: the updates due at each update time).")
 flags.DEFINE_integer("update_period", 1, "P: the due updates run every P agent steps (1: after every step).")
 flags.DEFINE_integer("warmup", 2000, "Env steps before the timed window (learning starts at 1000).")
@@ -53,7 +55,8 @@ def measure(agent: str, updates_per_frame: float, updates_per_call, risk_spec: s
   config = ExperimentConfig(task=FLAGS.task, agent=agent, risk=risk_spec, seed=0, num_steps=FLAGS.warmup,
                             eval_every=10 ** 9,
                             eval_episodes=1, updates_per_frame=updates_per_frame,
-                            action_repeat=PRESETS[FLAGS.preset]["action_repeat"], checkpoint_every=10 ** 9,
+                            action_repeat=FLAGS.action_repeat or PRESETS[FLAGS.preset]["action_repeat"],
+                            checkpoint_every=10 ** 9,
                             learner_log_every=10 ** 9, updates_per_call=updates_per_call,
                             update_period=FLAGS.update_period)
   with tempfile.TemporaryDirectory() as workdir:
@@ -73,7 +76,7 @@ def measure(agent: str, updates_per_frame: float, updates_per_call, risk_spec: s
   steps = sum(int(r["episode_length"]) for r in rows)
   other = wall - sum(split.values())
   return {"agent": agent, "risk": risk_spec, "preset": FLAGS.preset, "config": FLAGS.config,
-          "updates_per_frame": updates_per_frame,
+          "updates_per_frame": updates_per_frame, "action_repeat": config.action_repeat,
           "updates_per_call": config.resolved_updates_per_call, "update_period": FLAGS.update_period,
           "env_steps": steps,
           "updates": experiment.counter.get("learner_steps"), "wall_seconds": wall,

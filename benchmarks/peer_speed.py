@@ -8,8 +8,9 @@ Each round runs, one after the other in alternating order (even rounds forward, 
 SBX DDPG (``benchmarks/peer_speed_sbx.py`` in the peer's environment) and our agents (``benchmarks/loop_speed.py``)
 on the same task, widths, batch, replay ratio (1 update per frame) and warm-up (learning after 1000 transitions),
 each a fresh process timing ``--steps`` frames after ``--warmup``. ``--setting=paper``: 400-300, no action repeat
-(our paper preset); ``recipe``: 256-256, action repeat 2 (our control preset; SBX with the same widths, repeat and
-2 gradient steps per agent step). Written: the JSON (every measurement) and a Markdown table beside it (median and
+(our paper preset); ``recipe``: 256-256 (our control preset; SBX with the same widths). ``--action_repeat``
+(default: the preset's, 1 for both since 2026-12-22; the earlier recipe JSONs are at 2) holds each action k frames on
+both sides, SBX with k gradient steps per agent step (1 update per frame either way). Written: the JSON (every measurement) and a Markdown table beside it (median and
 range over rounds of each agent's frames/s and of each ratio ours / peer). Run it on a quiet machine: nothing else
 may run meanwhile.
 """
@@ -32,11 +33,13 @@ flags.DEFINE_string("task", "walker_walk", "Task.")
 flags.DEFINE_string("peer_python", os.path.join(ROOT, ".peer-venv", "bin", "python"), "The peer's interpreter.")
 flags.DEFINE_string("out", "benchmarks/results/peer_speed.json", "JSON output (a .md table is written beside it).")
 flags.DEFINE_enum("setting", "paper", ["paper", "recipe"], "paper: 400-300, no action repeat (our paper preset); "
-                  "recipe: 256-256, action repeat 2 (our control preset, SBX with the same widths and repeat).")
+                  "recipe: 256-256 (our control preset, SBX with the same widths).")
+flags.DEFINE_integer("action_repeat", None, "Frames each action is held for, both sides (default: the preset's, 1; "
+                     "the recipe's JSONs before 2026-12-22 are at 2).")
 flags.DEFINE_list("agents", ["sbx_td3", "sbx_ddpg", "sdpg", "d4pg", "sdpg_p2", "d4pg_p2"], "What to measure.")
 
 # Ours: agent -> extra loop_speed flags. Plain: the defaults (the updates due at each update time in one jitted call:
-# 2 at the recipe, 1 at the paper preset). "_k1": one call per update (before fused updates). "_p2": the due updates
+# 1 at both presets, 2 at action repeat 2). "_k1": one call per update (before fused updates). "_p2": the due updates
 # every 2 agent steps, 2 per call (SB3's train_freq=2, gradient_steps=2; a schedule change, same replay ratio).
 # "_d2": TD3's policy delay 2 (the actor and the targets at every second update; an algorithm option).
 # "sdpg_first": SDPG's actor on its first generator only (TD3's first-critic actor; an algorithm option), and
@@ -49,6 +52,16 @@ OURS = {"sdpg": [], "d4pg": [], "sdpg_k1": ["--updates_per_call=1"], "d4pg_k1": 
         "sdpg_d2": ["--config=policy_delay=2"], "d4pg_d2": ["--config=policy_delay=2"],
         "sdpg_first": ["--config=actor_generators=first"],
         "sdpg_first_d2": ["--config=actor_generators=first,policy_delay=2"]}
+
+
+def action_repeat() -> int:
+  """``--action_repeat``, or the preset's (``--setting=paper``: the paper preset; ``recipe``: the control preset)."""
+  from sdpg_control.experiments.config import PRESETS
+  if FLAGS.action_repeat is not None:
+    if FLAGS.action_repeat < 1:
+      raise app.UsageError(f"--action_repeat must be >= 1, got {FLAGS.action_repeat}")
+    return FLAGS.action_repeat
+  return PRESETS["paper" if FLAGS.setting == "paper" else "control"]["action_repeat"]
 
 
 def known(agent: str) -> bool:
@@ -71,7 +84,7 @@ def measure(agent: str) -> tuple[float, dict]:
   if agent.startswith("sbx_"):
     command = [FLAGS.peer_python, os.path.join(ROOT, "benchmarks", "peer_speed_sbx.py"), f"--algo={agent[4:]}",
                f"--task={FLAGS.task}", f"--warmup={FLAGS.warmup}", f"--steps={FLAGS.steps}",
-               f"--setting={FLAGS.setting}"]
+               f"--setting={FLAGS.setting}", f"--action_repeat={action_repeat()}"]
     result = subprocess.run(command, capture_output=True, text=True, check=True, env=env)
     return float(json.loads(result.stdout.strip().splitlines()[-1])["env_steps_per_second"]), {}
   with tempfile.TemporaryDirectory() as tmp:
@@ -79,7 +92,7 @@ def measure(agent: str) -> tuple[float, dict]:
     preset = "paper" if FLAGS.setting == "paper" else "control"
     command = [sys.executable, os.path.join(ROOT, "benchmarks", "loop_speed.py"), f"--agents={agent.split('_')[0]}",
                "--updates_per_frame=1.0", f"--warmup={FLAGS.warmup}", f"--steps={FLAGS.steps}", f"--task={FLAGS.task}",
-               f"--preset={preset}", f"--out={out}"] + OURS[agent]
+               f"--preset={preset}", f"--action_repeat={action_repeat()}", f"--out={out}"] + OURS[agent]
     subprocess.run(command, capture_output=True, text=True, check=True, env=env)
     with open(out) as f:
       loop = json.load(f)["results"][0]
@@ -132,7 +145,7 @@ def main(argv):
       measurements.append({"round": k, "agent": agent, "env_steps_per_second": speed, **split})
       print(f"round {k}: {agent} {speed:.1f} env steps/s", flush=True)
   table = summary(measurements)
-  result = {"task": FLAGS.task, "setting": FLAGS.setting, "warmup": FLAGS.warmup, "steps": FLAGS.steps, "rounds": FLAGS.rounds,
+  result = {"task": FLAGS.task, "setting": FLAGS.setting, "action_repeat": action_repeat(), "warmup": FLAGS.warmup, "steps": FLAGS.steps, "rounds": FLAGS.rounds,
             "date": time.strftime("%Y-%m-%d"), "measurements": measurements, "summary": table}
   sweep.atomic_write(FLAGS.out, json.dumps(result, indent=2))
   sweep.atomic_write(os.path.splitext(FLAGS.out)[0] + ".md", markdown(table))

@@ -4,9 +4,9 @@
 
 Default (``--setting=paper``): 400-300 networks, batch 256, 1 update per env step (train_freq 1, gradient_steps 1),
 learning after 1000 transitions, no action repeat, Gaussian exploration 0.1: the same widths, batch, replay ratio and
-warm-up as our paper preset in benchmarks/loop_speed.py. ``--setting=recipe``: 256-256 networks, action repeat 2
-(a wrapper that holds each action 2 frames and sums the rewards), 2 gradient steps per agent step (1 per frame): our
-recipe's. Prints one JSON line: frames (env steps) per second over the ``--steps`` frames after ``--warmup``.
+warm-up as our paper preset in benchmarks/loop_speed.py. ``--setting=recipe``: 256-256 networks, our recipe's.
+``--action_repeat`` (default 1): k > 1 holds each action k frames and sums the rewards (a wrapper), with k gradient
+steps per agent step (1 per frame); the recipe had 2 until 2026-12-22, the earlier recipe JSONs were measured so. Prints one JSON line: frames (env steps) per second over the ``--steps`` frames after ``--warmup``.
 """
 import argparse
 import json
@@ -44,8 +44,11 @@ def main():
   parser.add_argument("--warmup", type=int, default=2000)
   parser.add_argument("--steps", type=int, default=2000)
   parser.add_argument("--setting", choices=["paper", "recipe"], default="paper")
+  parser.add_argument("--action_repeat", type=int, default=1)
   args = parser.parse_args()
-  repeat, widths = (1, [400, 300]) if args.setting == "paper" else (2, [256, 256])
+  if args.action_repeat < 1:
+    parser.error(f"--action_repeat must be >= 1, got {args.action_repeat}")
+  repeat, widths = args.action_repeat, ([400, 300] if args.setting == "paper" else [256, 256])
   import sbx
   from stable_baselines3.common.callbacks import BaseCallback
   from stable_baselines3.common.noise import NormalActionNoise
@@ -68,7 +71,7 @@ def main():
 
   model.learn(total_timesteps=(args.warmup + args.steps) // repeat, callback=Clock(), progress_bar=False)
   seconds = time.perf_counter() - marks["start"]
-  print(json.dumps({"agent": f"sbx_{args.algo}", "setting": args.setting, "env_steps": args.steps, "seconds": seconds,
+  print(json.dumps({"agent": f"sbx_{args.algo}", "setting": args.setting, "action_repeat": repeat, "env_steps": args.steps, "seconds": seconds,
                     "env_steps_per_second": args.steps / seconds, "sbx": sbx.__version__}))
 
 

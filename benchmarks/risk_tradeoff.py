@@ -69,6 +69,9 @@ flags.DEFINE_integer("eval_every", 10000, "Frames between training-time evaluati
 flags.DEFINE_integer("episodes", 100, "Evaluation episodes per seed of the final policy.")
 flags.DEFINE_string("sdpg_config", "", "SDPG config overrides (launch/run.py --config); empty: the recipe.")
 flags.DEFINE_string("d4pg_config", "", "D4PG config overrides; empty: the recipe.")
+flags.DEFINE_integer("action_repeat", None, "launch/run.py --action_repeat for new runs (default: the recipe's, 1). "
+                     "The results of 2026-12-22 and before were trained at 2, the recipe's value then: give 2 to add "
+                     "seeds to them.")
 flags.DEFINE_list("levels", ["0.1", "0.25", "1"], "Levels at which a risk range's conditioned actor is evaluated.")
 flags.DEFINE_integer("jobs", 2, "Runs at a time.")
 flags.DEFINE_bool("pin", True, "Pin each of the --jobs runs to its own core (when 2 <= --jobs <= the cores; "
@@ -117,6 +120,7 @@ def _train_and_evaluate(task, agent, risk_spec, seed, num_steps, runs, log, pree
       command += [f"--task={task}", f"--risk={spec}", f"--seed={seed}", f"--agent={agent}",
                   f"--eval_every={FLAGS.eval_every}", "--eval_episodes=10", "--checkpoint_every=10000"]
       command += [f"--config={overrides}"] if overrides else []
+      command += [f"--action_repeat={FLAGS.action_repeat}"] if FLAGS.action_repeat is not None else []
       command += [f"--{name}={value}" for name, value in arm_flags.items()]
     log(" ".join(command))
     with open(os.path.join(runs, name + ".log"), "a") as out:

@@ -50,12 +50,12 @@ flags.DEFINE_bool("resume", False, "Continue the run in --workdir from its lates
                   "unless a flag is given again (e.g. a larger --num_steps).")
 flags.DEFINE_string("config", "", "Agent config overrides, e.g. batch_size=512,num_samples=101 or "
                     "critic_hidden_sizes=(64,64). Unknown fields and wrong types are rejected.")
-flags.DEFINE_integer("action_repeat", None, "Frames each action is held for (default: the preset's; control 2, "
-                     "paper 1).")
+flags.DEFINE_integer("action_repeat", None, "Frames each action is held for (default: the preset's, 1 for "
+                     "both; the recipe had 2 until 2026-12-22).")
 flags.DEFINE_float("time_limit", None, "Episode length in seconds (default: the task's own).")
 flags.DEFINE_integer("learner_log_every", 1000, "Learner updates between rows of learner.csv.")
 flags.DEFINE_integer("updates_per_call", None, "K: the due updates run K per jitted call (the same updates and "
-                     "batches; faster). Default: the updates due at each update time (2 at the recipe).")
+                     "batches; faster). Default: the updates due at each update time (1 at the recipe, 2 at --action_repeat=2).")
 flags.DEFINE_integer("update_period", 1, "P: run the due updates every P inserted transitions instead of after each (the "
                      "replay ratio stays; a schedule change, as SB3's train_freq). Default 1: after every step.")
 flags.DEFINE_bool("list_tasks", False, "Print every task name and exit.")

@@ -79,11 +79,15 @@ def test_updates_per_call_refuses_bad_values():
 
 
 def test_resolved_updates_per_call_is_the_updates_per_agent_step(tmp_path):
+  # The recipe: 1 update per frame, no action repeat -> 1 per agent step.
+  assert ExperimentConfig(task="cartpole_balance").resolved_updates_per_call == 1
   # 1 update per frame x action repeat 2 = 2 updates per agent step; 0.125 x 2 = 0.25 -> 1 (never 0).
-  assert ExperimentConfig(task="cartpole_balance").resolved_updates_per_call == 2
-  assert ExperimentConfig(task="cartpole_balance", updates_per_frame=0.125).resolved_updates_per_call == 1
+  assert ExperimentConfig(task="cartpole_balance", action_repeat=2).resolved_updates_per_call == 2
+  assert ExperimentConfig(task="cartpole_balance", action_repeat=2,
+                          updates_per_frame=0.125).resolved_updates_per_call == 1
   assert ExperimentConfig(task="cartpole_balance", updates_per_call=4).resolved_updates_per_call == 4
-  experiment = Experiment(ExperimentConfig(task="cartpole_balance", agent="sdpg", num_steps=10, time_limit=1.0),
+  experiment = Experiment(ExperimentConfig(task="cartpole_balance", agent="sdpg", num_steps=10, time_limit=1.0,
+                                           action_repeat=2),
                           agents.make_builder("sdpg", SDPG_TINY), str(tmp_path), progress=False)
   assert experiment.learner.updates_per_call == 2
 

@@ -29,7 +29,8 @@ class D4PGConfig(Validated):
   """Lowest atom of the support (Acme's control-suite value)."""
   vmax: float = setting(250.0, Float())
   """Highest atom of the support: Acme's 150 holds returns up to 100 (rewards in [0, 1] per step, discount 0.99);
-  at action repeat 2 a step earns up to 2 and returns reach 200, hence 250 (the same margin of 50)."""
+  at action repeat 2 a step earns up to 2 and returns reach 200, hence 250 (the same margin of 50), kept at the
+  recipe's action repeat 1 (its measured runs used 250; the support then holds both repeats)."""
   policy_learning_rate: float = setting(3e-4, Float(low=0.0, high=1.0, low_open=True))
   """Adam learning rate of the policy."""
   critic_learning_rate: float = setting(3e-4, Float(low=0.0, high=1.0, low_open=True))

@@ -59,8 +59,10 @@ class ExperimentConfig(Validated):
   """Frames between checkpoints (written at the next episode boundary)."""
   keep_checkpoints: int = setting(3, Int(low=1))
   """How many checkpoints to keep."""
-  action_repeat: int = setting(2, Int(low=1, high=100))
-  """Control steps (frames) each action is held for."""
+  action_repeat: int = setting(1, Int(low=1, high=100))
+  """Control steps (frames) each action is held for. 1 (none) by measurement: D4PG learned walker_walk to 944.4 and
+  cheetah_run to 426.3 at 100k frames without it, against 696.9 and 312.6 at 2 (benchmarks/results/ablations/); 2 was
+  the recipe's value until 2026-12-22."""
   time_limit: Optional[float] = setting(None, Maybe(Float(low=0.0, low_open=True)))
   """Episode length in seconds (None: the task's own, 1000 frames on most tasks)."""
   learner_log_every: int = setting(1000, Int(low=1))
@@ -87,7 +89,8 @@ class ExperimentConfig(Validated):
 
 
 PRESETS = {
-    # The Control Suite recipe: ExperimentConfig's own defaults (action repeat 2, 1 update per frame).
+    # The Control Suite recipe: ExperimentConfig's own defaults (no action repeat, 1 update per frame; the same
+    # experiment side as the paper's, the agents' presets differ).
     "control": {f.name: f.default for f in dataclasses.fields(ExperimentConfig)
                 if f.name in ("action_repeat", "updates_per_frame")},
     # The SDPG paper's Algorithm 1: no action repeat, one update per environment step.
