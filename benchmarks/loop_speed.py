@@ -55,7 +55,8 @@ def measure(agent: str, updates_per_frame: float, updates_per_call, risk_spec: s
   config = ExperimentConfig(task=FLAGS.task, agent=agent, risk=risk_spec, seed=0, num_steps=FLAGS.warmup,
                             eval_every=10 ** 9,
                             eval_episodes=1, updates_per_frame=updates_per_frame,
-                            action_repeat=FLAGS.action_repeat or PRESETS[FLAGS.preset]["action_repeat"],
+                            action_repeat=(FLAGS.action_repeat if FLAGS.action_repeat is not None
+                                           else PRESETS[FLAGS.preset]["action_repeat"]),
                             checkpoint_every=10 ** 9,
                             learner_log_every=10 ** 9, updates_per_call=updates_per_call,
                             update_period=FLAGS.update_period)

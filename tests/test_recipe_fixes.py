@@ -148,6 +148,18 @@ def test_experiment_counts_frames_and_the_ratio_per_frame(tmp_path):
         float(r["monte_carlo_bootstrapped_mean_at_start"]), rel=1e-5)
 
 
+def test_the_recipe_holds_no_action_and_inserts_one_transition_per_frame(tmp_path):
+  # The recipe's action repeat is 1 since the ablation (benchmarks/results/ablations/); the paper's too.
+  assert experiment_config.PRESETS["control"] == {"action_repeat": 1, "updates_per_frame": 1.0}
+  assert ExperimentConfig(task="cartpole_balance").action_repeat == 1
+  # cartpole_balance for 1 s = 100 frames = 100 agent steps per episode; 200 frames -> 200 inserts, and at 1 update
+  # per frame after the 20-insert warm-up 200 - 20 + 1 = 181 updates.
+  exp = _tiny_experiment(tmp_path, num_steps=200, eval_every=200)
+  exp.run()
+  assert exp.counter.get("train_steps") == 200 and exp.counter.get("inserts") == 200
+  assert exp.counter.get("learner_steps") == 181
+
+
 def test_old_run_folders_are_read_with_action_repeat_1_and_refused_otherwise():
   old = {"experiment": {"task": "walker_walk", "num_steps": 1000, "updates_per_step": 0.125, "action_repeat": 1},
          "agent": "sdpg", "agent_config": {"batch_size": 256}, "risk": "neutral"}
