@@ -40,8 +40,8 @@ def test_two_actors_feed_the_learner_at_the_configured_ratio_and_survive_a_kill(
       killed.append(experiment.counter.get("train_steps"))
       ray.kill(experiment.workers[0])
 
-  # Action repeat 2 (the default): 0.25 updates per frame are 0.5 updates per insert (agent step).
-  experiment = DistributedExperiment(_config(900, updates_per_frame=0.25), functools.partial(agents.make_builder, "sdpg",
+  # Action repeat 2 (the recipe's until 2026-12-22; 1 today): 0.25 updates per frame are 0.5 updates per insert.
+  experiment = DistributedExperiment(_config(900, updates_per_frame=0.25, action_repeat=2), functools.partial(agents.make_builder, "sdpg",
                                      TINY), str(tmp_path / "run"), num_actors=2, chunk_size=25, refresh_every=100,
                                      progress=False, on_chunk=kill_actor_0_once)
   report = experiment.run()
