@@ -357,6 +357,13 @@ def test_held_return_to_go_by_hand():
   g = cliff_stats.held_return_to_go(0.19, 1.0, -30.0, discount=0.9, agent_steps=1, samples=200_000)
   assert g.mean() == pytest.approx(-13.755, abs=0.15)
   assert set(np.round(np.unique(g), 3)) == {-60.0, -29.17, 1.66}
+  # Without action repeat (the recipe since 2026-12-22) each agent step is one control step: held at 0.015 for 3
+  # steps, 0.5 * (1 + 0.5 + 0.25) = 0.875; at 0.19 with p0 = 1 one step is -30 w.p. 1/4, 0.8302 w.p. 3/4.
+  g = cliff_stats.held_return_to_go(0.015, 0.01, -30.0, discount=0.5, agent_steps=3, action_repeat=1, samples=50)
+  np.testing.assert_allclose(g, 0.875)
+  g = cliff_stats.held_return_to_go(0.19, 1.0, -30.0, discount=0.9, agent_steps=1, action_repeat=1, samples=50_000)
+  assert set(np.round(np.unique(g), 3)) == {-30.0, 0.83}
+  assert g.mean() == pytest.approx(0.75 * 0.8302 - 7.5, abs=0.1)
 
 
 def test_steep_cliff_separates_the_objectives_at_the_hold():
@@ -370,6 +377,12 @@ def test_steep_cliff_separates_the_objectives_at_the_hold():
   assert abs(flat["0.12"]["cvar"] - flat["0.2"]["cvar"]) < 5
   assert steep["0.12"]["cvar"] > steep["0.2"]["cvar"] + 15
   assert steep["0.2"]["mean"] > steep["0.12"]["mean"] + 8
+  # Without action repeat (cliff_objective_action_repeat_1.md: 65.9 against 47.4, means 69.0 against 75.0) the
+  # steep rule still separates them, on values about half as large.
+  steep = cliff_stats.hold_objective_table([0.12, 0.2], [(0.01, -30.0)], samples=5000, agent_steps=500,
+                                           action_repeat=1)["0.01:-30"]
+  assert steep["0.12"]["cvar"] > steep["0.2"]["cvar"] + 12
+  assert steep["0.2"]["mean"] > steep["0.12"]["mean"] + 4
 
 
 def test_graded_cheetah_rule_fires_at_the_probability_of_each_step_speed():
