@@ -40,7 +40,7 @@ def sort_samples(z):
 
   Each sample is written to its rank (:func:`sample_ranks`, a permutation: ties broken by position), so every output
   is one of the inputs, unchanged, and the gradient of an output flows to the sample that holds that rank (SDPG's
-  twin target: its update 0.94x the time with the sort, README's performance section). A row with a NaN comes back all NaN
+  twin target: its update 0.94x the time with the sort, docs/throughput.md). A row with a NaN comes back all NaN
   (its comparisons are false, so its ranks are no permutation).
   """
   n = z.shape[-1]
