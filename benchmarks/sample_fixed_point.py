@@ -8,7 +8,8 @@ quantile (Huber) loss moves each to the quantile of its target at that level. A 
 n-step transition is below the lowest level, ``1 / (2n)``, is then invisible: the target's lowest quantile is the
 no-slip value, the critic stays a point there, and so it stays (the projected operator is a contraction, so that
 point is its only fixed point; Dabney et al. 2018). On the steep cliff's one-state chain of a mass held at x
-(``tail_chain_stats.chain_at``; the recipe's discount 0.99, action repeat 2) this prints, per hold, n-step and sample
+(``tail_chain_stats.chain_at``; the recipe's discount 0.99 per agent step, ``--action_repeat`` frames per agent step:
+the recipe's 1 by default, 2 for the results made before 2026-12-22) this prints, per hold, n-step and sample
 count, the slip probability per transition against 1 / (2n), the fixed point's mean and CVaR-0.1 (the risk
 package's sample CVaR) and the truth's (Monte-Carlo). ``--kappas``: the Huber thresholds of the loss (0: the
 quantile loss; SDPG's default is 1, computed for the smallest sample count only, as it is slow). No learning, no
@@ -34,9 +35,17 @@ flags.DEFINE_list("kappas", ["0", "1"], "Huber thresholds; kappa > 0 only at the
 flags.DEFINE_integer("episodes", 100000, "Monte-Carlo episodes of the truth.")
 flags.DEFINE_list("truth_only", [], "Risk measures (risk package specs, e.g. cvar0.1,wang-0.75): print only the "
                   "truth's mean and these measures per hold, no fixed point (the objective each actor would climb).")
+flags.DEFINE_integer("action_repeat", None, "Frames per agent step (default: the recipe's, 1; the results made "
+                     "before 2026-12-22 used 2).", lower_bound=1)
 flags.DEFINE_string("out", "", "JSON output (a .md table beside it).")
 
-FRAMES, GAMMA = 2, 0.99   # the recipe's action repeat and discount per agent step
+GAMMA = 0.99   # the recipe's discount per agent step
+
+
+def frames() -> int:
+  """--action_repeat, or the recipe's."""
+  from sdpg_control.experiments.config import PRESETS
+  return FLAGS.action_repeat or PRESETS["control"]["action_repeat"]
 
 
 def truth_table(measures) -> tuple[str, list]:
@@ -46,10 +55,10 @@ def truth_table(measures) -> tuple[str, list]:
   lines = ["| hold x | slip p per frame | mean | " + " | ".join(measures) + " |", "|---|---|---|" + "---|" * len(measures)]
   rows = []
   for hold in (float(x) for x in FLAGS.holds):
-    chain = chain_at(hold, FRAMES, GAMMA)
+    chain = chain_at(hold, frames(), GAMMA)
     z = np.sort(true_returns(chain, np.random.default_rng(0), FLAGS.episodes, horizon=1500))[None].astype(np.float32)
     values = [float(m.from_samples(z)[0]) for m in parsed]
-    rows.append({"hold": hold, "p": chain.p, "mean": float(z.mean()), **dict(zip(measures, values))})
+    rows.append({"hold": hold, "action_repeat": chain.frames, "p": chain.p, "mean": float(z.mean()), **dict(zip(measures, values))})
     lines.append(f"| {hold} | {chain.p:.5f} | {z.mean():.2f} | " + " | ".join(f"{v:.2f}" for v in values) + " |")
   best = {m: max(rows, key=lambda r: r[m])["hold"] for m in ["mean"] + list(measures)}
   return "\n".join(lines) + "\n\nBest hold: " + ", ".join(f"{m} {x}" for m, x in best.items()) + "\n", rows
@@ -71,7 +80,7 @@ def main(argv):
   rows = []
   smallest = min(int(n) for n in FLAGS.num_samples)
   for hold in (float(x) for x in FLAGS.holds):
-    chain = chain_at(hold, FRAMES, GAMMA)
+    chain = chain_at(hold, frames(), GAMMA)
     truth = true_returns(chain, np.random.default_rng(0), FLAGS.episodes, horizon=1500)
     for n_step in (int(k) for k in FLAGS.n_steps):
       values, probs = n_step_reward_law(chain, n_step)
@@ -81,11 +90,11 @@ def main(argv):
           if kappa > 0 and n != smallest:
             continue
           z = sample_fixed_point(chain, n_step, n, kappa)
-          rows.append({"hold": hold, "slip_p_per_frame": chain.p, "n_step": n_step, "num_samples": n,
+          rows.append({"hold": hold, "action_repeat": chain.frames, "slip_p_per_frame": chain.p, "n_step": n_step, "num_samples": n,
                        "kappa": kappa, "slip_p_per_transition": p_transition, "lowest_level": 1.0 / (2 * n),
                        "fixed_point_mean": float(z.mean()),
                        "fixed_point_cvar_0.1": float(measure.from_samples(z[None])[0]),
-                       "no_slip_value": FRAMES * chain.reward / (1 - GAMMA),
+                       "no_slip_value": chain.frames * chain.reward / (1 - GAMMA),
                        "true_mean": float(truth.mean()), "true_cvar_0.1": cvar(truth, 0.1)})
           r = rows[-1]
           print(f"x={hold} n_step={n_step} n={n} kappa={kappa}: p/transition {p_transition:.4f} vs 1/(2n) "

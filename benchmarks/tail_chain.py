@@ -33,10 +33,11 @@ flags.DEFINE_integer("every", 2000, "Updates between readings.")
 flags.DEFINE_integer("actions", 64, "Random actions the critic is read at (pooled).")
 flags.DEFINE_integer("episodes", 100000, "Monte-Carlo episodes of the truth.")
 flags.DEFINE_integer("seed", 0, "Seed.")
+flags.DEFINE_integer("action_repeat", None, "Frames per agent step (default: the recipe's, 1; the results made "
+                     "before 2026-12-22 used 2).", lower_bound=1)
 flags.DEFINE_string("out", "", "JSON output (a .md table beside it).")
 
 ALPHA = 0.1
-FRAMES = 2   # frames per agent step: the recipe's action repeat (sdpg_control.experiments.config)
 
 
 def run(agent: str, chain: Chain, hold: float, rng) -> list:
@@ -91,11 +92,13 @@ def markdown(results: list) -> str:
 def main(argv):
   del argv
   import agents
+  from sdpg_control.experiments.config import PRESETS
+  frames = FLAGS.action_repeat or PRESETS["control"]["action_repeat"]
   results = []
   truths = {}  # one Monte-Carlo truth per chain, shared by the agents that share its discount
   for hold in (float(x) for x in FLAGS.holds):
     for agent in FLAGS.agents:
-      chain = chain_at(hold, frames=FRAMES, gamma=agents.PRESETS[agent]["control"].discount)
+      chain = chain_at(hold, frames=frames, gamma=agents.PRESETS[agent]["control"].discount)
       if chain not in truths:
         truths[chain] = true_returns(chain, np.random.default_rng(FLAGS.seed + 1), FLAGS.episodes, horizon=1500)
       truth = truths[chain]
