@@ -46,7 +46,7 @@ flags.DEFINE_integer("flush_mb", 32, "Buffer the 'flush' variant passes over bet
 VARIANTS = ("alone", "act_env", "flush", "idle", "fused2")
 
 
-def between_work(variant: str, builder, env_spec, learner):
+def between_work(variant: str, builder, env_spec, learner, idle_ms: float, flush_mb: int):
   """The untimed work after each call of ``variant``: a function of no arguments (or None)."""
   if variant == "act_env":
     env = envs.make_environment("walker_walk", 0)
@@ -60,21 +60,21 @@ def between_work(variant: str, builder, env_spec, learner):
       state["timestep"] = env.step(actor.select_action(timestep.observation))
     return act_env
   if variant == "flush":
-    buffer = np.ones(FLAGS.flush_mb * 2 ** 20 // 8)
+    buffer = np.ones(flush_mb * 2 ** 20 // 8)
     return lambda: buffer.__iadd__(1.0)       # reads and writes every cache line of the buffer
   if variant == "idle":
-    return lambda: time.sleep(FLAGS.idle_ms / 1e3)
+    return lambda: time.sleep(idle_ms / 1e3)
   return None
 
 
-def make_timer(variant: str, builder, spec, env_spec, batch_size: int):
+def make_timer(variant: str, builder, spec, env_spec, batch_size: int, idle_ms: float = 1.0, flush_mb: int = 32):
   """A function of a number of updates -> ms per update, over only the learner's calls, for a fresh learner."""
   batch = learner_speed.random_batch(spec, batch_size)
   learner = builder.make_learner(spec, risk.parse("neutral"), seed=0, sample=lambda: batch)
   learner.donate_state = True                 # as the training loop runs it
   per_call = 2 if variant == "fused2" else 1
   learner.updates_per_call = per_call
-  work = between_work(variant, builder, env_spec, learner)
+  work = between_work(variant, builder, env_spec, learner, idle_ms, flush_mb)
   for _ in range(3):                          # compile and warm up
     learner.step_many(per_call)
     if work is not None:
@@ -109,7 +109,8 @@ def main(argv):
   for agent in FLAGS.agents:
     config = experiment_config.override_config(agents.PRESETS[agent]["control"], f"batch_size={batch_size}")
     builder = agents.make_builder(agent, config)
-    timers = {v: make_timer(v, builder, spec, env_spec, batch_size) for v in FLAGS.variants}
+    timers = {v: make_timer(v, builder, spec, env_spec, batch_size, FLAGS.idle_ms, FLAGS.flush_mb)
+              for v in FLAGS.variants}
     ms = {v: [] for v in FLAGS.variants}
     for _ in range(FLAGS.repeats):
       for variant, timed in timers.items():

@@ -243,3 +243,33 @@ def test_an_agent_keeps_its_curve_colour_on_every_panel():
           {"task": "b", "agent": "sbxtd3", "risk": "neutral"}, {"task": "b", "agent": "d4pg", "risk": "neutral"}]
   assert learning.curve_colors(rows) == {("d4pg", "neutral"): "C0", ("sbxtd3", "neutral"): "C1",
                                          ("sdpg", "neutral"): "C2"}
+
+
+def test_update_in_loop_times_only_the_learner_calls():
+  """benchmarks/update_in_loop.py: the work between calls is not timed, and a fused call counts as two updates."""
+  import time
+  update_in_loop = benchmark_modules.load("update_in_loop.py", "update_in_loop")
+  spec = update_in_loop.learner_speed.walker_spec()
+
+  class SleepyLearner:
+    """2 ms per update, whatever the number of updates per call."""
+    updates_per_call, donate_state, calls = 1, False, 0
+
+    def step_many(self, n):
+      self.calls += 1
+      time.sleep(0.002 * n)
+
+  class Builder:
+    learner = SleepyLearner()
+
+    def make_learner(self, *args, **kwargs):
+      return self.learner
+
+  for variant, calls in (("idle", 10), ("fused2", 5)):
+    builder = Builder()                 # idle: 20 ms of sleep between calls, ten times an update
+    timed = update_in_loop.make_timer(variant, builder, spec, None, batch_size=4, idle_ms=20.0)
+    builder.learner.calls = 0
+    ms = timed(10)
+    assert builder.learner.calls == calls
+    assert 1.9 < ms < 6.0, (variant, ms)   # about 2 ms per update; 20+ had the idle gap been counted
+  assert Builder.learner.donate_state is True and Builder.learner.updates_per_call == 2
