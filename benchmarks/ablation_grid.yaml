@@ -29,3 +29,6 @@ rows:
   sdpg_critic_lr_1e-3: {agents: [sdpg], config: {sdpg: "critic_learning_rate=1e-3"}}
   sdpg_no_dqda_clipping: {agents: [sdpg], config: {sdpg: "dqda_clipping=none"}}
   paper_preset: {preset: paper, sweep_dir: runs/learning_paper}
+  # Acme's support: [-150, 250] was chosen for action repeat 2 (a step earned up to 2); without it returns stay below
+  # 100, so [-150, 150] has 25% finer atoms (6 instead of 8) over what the returns reach
+  d4pg_support_150: {agents: [d4pg], config: {d4pg: "vmax=150"}}
