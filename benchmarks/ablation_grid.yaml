@@ -4,7 +4,7 @@
 #   .venv/bin/python benchmarks/ablations.py --grid=benchmarks/ablation_grid.yaml           # the table only
 # The "recipe" row is the learning benchmark's own runs (runs/learning, seeds 0 and 1). Rows run in this order, so a
 # partial run has the most informative rows first. A row's keys: config (a --config string for both agents, or a
-# mapping agent -> string), any launch/sweep.py grid key (preset, action_repeat, updates_per_frame), sweep_dir
+# mapping agent -> string), any launch/sweep.py grid key (preset, action_repeat, updates_per_frame, update_period), sweep_dir
 # (train and read the row in that sweep instead of runs/ablations/<row>: the paper preset's row is the learning
 # benchmark's paper sweep, benchmarks/learning_grid_paper.yaml, on these tasks and seeds) and baseline (the row it is
 # compared with, default the recipe).
@@ -32,3 +32,8 @@ rows:
   # Acme's support: [-150, 250] was chosen for action repeat 2 (a step earned up to 2); without it returns stay below
   # 100, so [-150, 150] has 25% finer atoms (6 instead of 8) over what the returns reach
   d4pg_support_150: {agents: [d4pg], config: {d4pg: "vmax=150"}}
+  # Schedule options of the throughput issue (18), faster if they learn as well: TD3's delayed actor (the actor and
+  # targets every 2nd update: 0.81x D4PG's update time) and the due updates every 2 agent steps, fused in one call
+  # (SB3's train_freq 2: 0.92x D4PG's, 0.87x SDPG's per update, benchmarks/results/update_in_loop.json)
+  policy_delay_2: {config: "policy_delay=2"}
+  update_period_2: {update_period: 2}

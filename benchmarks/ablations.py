@@ -50,7 +50,7 @@ def sweep_command(grid: dict, name: str, row: dict) -> list[str]:
              f"--sweep_dir={row_dir(name, row)}", f"--tasks={','.join(grid['tasks'])}", f"--agents={','.join(row.get('agents', grid['agents']))}",
              f"--seeds={','.join(str(s) for s in grid['seeds'])}", f"--num_steps={grid['num_steps']}",
              "--eval_every=10000", "--eval_episodes=10", "--checkpoint_every=10000"]
-  for key in ("preset", "action_repeat", "updates_per_frame"):
+  for key in ("preset", "action_repeat", "updates_per_frame", "update_period"):
     if key in row:
       command.append(f"--{key}={row[key]}")
   if FLAGS.num_cpus:

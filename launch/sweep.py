@@ -6,7 +6,7 @@
   python launch/sweep.py --sweep_dir=runs/sweep ... --address=auto        # on a running Ray cluster
 
 The grid file holds any of the keys ``tasks, agents, risks, seeds, preset, num_steps, eval_every, eval_episodes,
-updates_per_frame, min_replay_size, checkpoint_every, time_limit, action_repeat`` and ``config`` (a ``--config``
+updates_per_frame, update_period, min_replay_size, checkpoint_every, time_limit, action_repeat`` and ``config`` (a ``--config``
 string, or a mapping from agent name to one); flags given on the command line override it. Steps are frames (raw
 simulator steps) whatever the action repeat; ``preset`` (control or paper, as ``launch/run.py --preset``) gives the
 agents' configs and the action repeat and replay ratio that ``config`` and the other keys do not set. Re-running the same command skips
@@ -35,6 +35,8 @@ flags.DEFINE_integer("num_steps", None, "Frames per trial (default 100000).")
 flags.DEFINE_integer("eval_every", None, "Frames between evaluations (default 10000).")
 flags.DEFINE_integer("eval_episodes", None, "Episodes per evaluation (default 10).")
 flags.DEFINE_float("updates_per_frame", None, "Learner updates per frame (default: the preset's).")
+flags.DEFINE_integer("update_period", None, "P: the due updates run every P agent steps, fused in one call "
+                     "(default 1: after every step; launch/run.py --update_period).")
 flags.DEFINE_integer("min_replay_size", None, "Transitions before learning starts (default: the agent's).")
 flags.DEFINE_integer("checkpoint_every", None, "Frames between checkpoints (default 10000).")
 flags.DEFINE_float("time_limit", None, "Episode length in seconds (default: the task's own).")
@@ -44,7 +46,7 @@ flags.DEFINE_string("address", None, "Ray cluster address (e.g. auto); default: 
 flags.DEFINE_integer("num_cpus", None, "CPUs of the local Ray (default: all); trials run this many at a time.")
 
 DEFAULTS = {"agents": ["sdpg"], "risks": ["neutral"], "seeds": [0], "preset": "control", "num_steps": 100_000,
-            "eval_every": 10_000, "eval_episodes": 10, "updates_per_frame": None, "min_replay_size": None,
+            "eval_every": 10_000, "eval_episodes": 10, "updates_per_frame": None, "update_period": 1, "min_replay_size": None,
             "checkpoint_every": 10_000, "time_limit": None, "action_repeat": None, "config": ""}
 KEYS = ["tasks"] + list(DEFAULTS)
 
@@ -138,7 +140,8 @@ def resolve():
             experiment = ExperimentConfig(
                 task=task, agent=name, risk=measure, seed=seed, num_steps=grid["num_steps"],
                 eval_every=grid["eval_every"], eval_episodes=grid["eval_episodes"],
-                updates_per_frame=grid["updates_per_frame"], min_replay_size=grid["min_replay_size"],
+                updates_per_frame=grid["updates_per_frame"], update_period=grid["update_period"],
+                min_replay_size=grid["min_replay_size"],
                 checkpoint_every=grid["checkpoint_every"], action_repeat=grid["action_repeat"],
                 time_limit=grid["time_limit"])
           except ValueError as e:

@@ -52,6 +52,7 @@ BAD_SWEEPS = [
     (["--tasks=walker_walk", "--config=batch_size=-5"], "SDPGConfig.batch_size = -5 is not allowed"),
     (["--tasks=walker_walk", "--eval_every=0"], "ExperimentConfig.eval_every = 0 is not allowed"),
     (["--tasks=walker_walk", "--preset=fast"], "preset 'fast' is not one of control, paper"),
+    (["--tasks=walker_walk", "--update_period=0"], "ExperimentConfig.update_period = 0 is not allowed"),
 ]
 # grid files (written by the fixture): read (YAML), then cvar7 rejected; an unknown key
 GRIDS = {"bad_risk.yaml": ("tasks: [walker_walk]\nrisks: [neutral, cvar7]\n", "'cvar7': alpha = 7.0 is out of range"),
