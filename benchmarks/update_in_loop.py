@@ -38,7 +38,7 @@ import learner_speed  # noqa: E402  (the benchmarks folder is on sys.path when r
 
 FLAGS = flags.FLAGS
 flags.DEFINE_list("agents", ["d4pg", "sdpg"], "Agents.")
-flags.DEFINE_list("variants", ["alone", "act_env", "flush", "idle", "fused2"], "Variants (see the docstring).")
+flags.DEFINE_list("cases", ["alone", "act_env", "flush", "idle", "fused2"], "The cases to time (see the docstring).")
 flags.DEFINE_float("idle_ms", 1.0, "Sleep between updates of the 'idle' variant, ms (about one acting and env step).")
 flags.DEFINE_integer("flush_mb", 32, "Buffer the 'flush' variant passes over between updates, MB.")
 # --updates, --repeats, --batch_sizes and --out are learner_speed's flags; the first batch size is used.
@@ -96,9 +96,9 @@ def make_timer(variant: str, builder, spec, env_spec, batch_size: int, idle_ms: 
 
 def main(argv):
   del argv
-  unknown = sorted(set(FLAGS.variants) - set(VARIANTS))
-  if unknown or "alone" not in FLAGS.variants:
-    raise app.UsageError(f"--variants={','.join(FLAGS.variants)}: allowed {', '.join(VARIANTS)}, and 'alone' (the "
+  unknown = sorted(set(FLAGS.cases) - set(VARIANTS))
+  if unknown or "alone" not in FLAGS.cases:
+    raise app.UsageError(f"--cases={','.join(FLAGS.cases)}: allowed {', '.join(VARIANTS)}, and 'alone' (the "
                          "ratios' reference) must be among them")
   env_spec = specs.make_environment_spec(envs.make_environment("walker_walk", 0))
   spec, batch_size = learner_speed.walker_spec(), int(FLAGS.batch_sizes[0])
@@ -110,8 +110,8 @@ def main(argv):
     config = experiment_config.override_config(agents.PRESETS[agent]["control"], f"batch_size={batch_size}")
     builder = agents.make_builder(agent, config)
     timers = {v: make_timer(v, builder, spec, env_spec, batch_size, FLAGS.idle_ms, FLAGS.flush_mb)
-              for v in FLAGS.variants}
-    ms = {v: [] for v in FLAGS.variants}
+              for v in FLAGS.cases}
+    ms = {v: [] for v in FLAGS.cases}
     for _ in range(FLAGS.repeats):
       for variant, timed in timers.items():
         ms[variant].append(timed(FLAGS.updates))
@@ -120,7 +120,7 @@ def main(argv):
            "ratio_to_alone_each_round": {v: [a / b for a, b in zip(x, ms["alone"])] for v, x in ms.items()}}
     row["ratio_to_alone"] = {v: float(np.median(r)) for v, r in row["ratio_to_alone_each_round"].items()}
     results["rows"].append(row)
-    for v in FLAGS.variants:
+    for v in FLAGS.cases:
       rounds = ", ".join(f"{r:.2f}" for r in row["ratio_to_alone_each_round"][v])
       print(f"{agent} {v}: {row['median_ms'][v]:.2f} ms per update, {row['ratio_to_alone'][v]:.2f}x alone "
             f"(per round {rounds})", flush=True)
