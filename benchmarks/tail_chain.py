@@ -103,7 +103,7 @@ def main(argv):
         truths[chain] = true_returns(chain, np.random.default_rng(FLAGS.seed + 1), FLAGS.episodes, horizon=1500)
       truth = truths[chain]
       readings = run(agent, chain, hold, np.random.default_rng(FLAGS.seed))
-      results.append({"agent": agent, "hold": hold, "p": chain.p, "reward": chain.reward,
+      results.append({"agent": agent, "hold": hold, "action_repeat": frames, "p": chain.p, "reward": chain.reward,
                       "true_mean": float(truth.mean()), "true_mean_formula": chain.mean(),
                       "true_cvar_0.1": cvar(truth, ALPHA), "readings": readings})
   text = markdown(results)
