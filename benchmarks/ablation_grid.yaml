@@ -37,3 +37,6 @@ rows:
   # (SB3's train_freq 2: 0.92x D4PG's, 0.87x SDPG's per update, benchmarks/results/update_in_loop.json)
   policy_delay_2: {config: "policy_delay=2"}
   update_period_2: {update_period: 2}
+  # SDPG's twin generators (num_critics=2, the clipped double-Q target) were chosen at action repeat 2 on walker_walk
+  # (432 against one generator's 252); their effect without action repeat is not measured yet
+  sdpg_one_generator: {agents: [sdpg], config: {sdpg: "num_critics=1"}}

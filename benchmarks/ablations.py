@@ -109,8 +109,9 @@ def table(grid: dict, names: list[str]) -> list[dict]:
     runs = runs_of(name)
     base_name = "recipe" if name == "recipe" else grid["rows"][name].get("baseline", "recipe")
     base_runs = runs_of(base_name)
+    agents = grid["agents"] if name == "recipe" else grid["rows"][name].get("agents", grid["agents"])
     for task in grid["tasks"]:
-      for agent in grid["agents"]:
+      for agent in agents:   # a row lists only the agents it trains (an SDPG-only row has no D4PG lines)
         at = learning.runs_at(runs, task, agent, "neutral", budget)
         auc = learning.runs_auc(runs, task, agent, "neutral", budget)
         base = learning.runs_at(base_runs, task, agent, "neutral", budget)

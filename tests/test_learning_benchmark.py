@@ -190,8 +190,8 @@ def test_ablation_table_against_the_recipe(tmp_path):
   write_run(os.path.join(runs, "slower"), "walker_walk", "sdpg_neutral_seed0", [0.0, 5.0, 20.0])
   write_run(shared, "walker_walk", "sdpg_neutral_seed1", [0.0, 40.0, 80.0])
   grid = tmp_path / "grid.yaml"
-  grid.write_text("tasks: [walker_walk]\nagents: [sdpg]\nseeds: [0, 1]\nnum_steps: 20000\n"
-                  "rows:\n  slow: {config: 'policy_learning_rate=1e-5'}\n"
+  grid.write_text("tasks: [walker_walk]\nagents: [sdpg, d4pg]\nseeds: [0, 1]\nnum_steps: 20000\n"
+                  "rows:\n  slow: {agents: [sdpg], config: 'policy_learning_rate=1e-5'}\n"
                   f"  paper: {{preset: paper, sweep_dir: '{shared}'}}\n"
                   "  slower: {config: 'policy_learning_rate=1e-6', baseline: slow}\n")
   out = tmp_path / "table"
@@ -203,6 +203,10 @@ def test_ablation_table_against_the_recipe(tmp_path):
   # recipe: 60 +- 14.1 (2 seeds), auc (10 + 50) / 2 = 30 and (20 + 70) / 2 = 45 -> 37.5; row: 30, auc 20, -30
   assert "| recipe | walker_walk | sdpg | 2 | 60.0 ± 14.1 | 37.5 ± 10.6 | +0.0 | recipe |" in text
   assert "| slow | walker_walk | sdpg | 1 | 30.0 ± 0.0 | 20.0 ± 0.0 | -30.0 | recipe |" in text
+  # an SDPG-only row has no D4PG line; a row for every agent (and the recipe) has an empty one for an agent not run
+  assert "| slow | walker_walk | d4pg |" not in text
+  assert "| recipe | walker_walk | d4pg | 0 | - | - | - | recipe |" in text
+  assert "| paper | walker_walk | d4pg | 0 | - | - | - | recipe |" in text
   # paper: 80, auc (40 + 80) / 2 = 60, 80 - 60 = +20
   assert "| paper | walker_walk | sdpg | 1 | 80.0 ± 0.0 | 60.0 ± 0.0 | +20.0 | recipe |" in text
   # slower: 20, auc (5 + 20) / 2 = 12.5, 20 - 30 = -10 against slow
@@ -219,7 +223,7 @@ def test_ablation_table_against_the_recipe(tmp_path):
   bad = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks", "ablations.py"), f"--grid={grid}",
                         f"--runs_dir={runs}", f"--recipe_dir={recipe}", f"--table_dir={out}", "--agents=ddpg"],
                        capture_output=True, text=True, cwd=ROOT)
-  assert bad.returncode != 0 and "--agents: unknown agents ['ddpg']; the grid has sdpg" in bad.stderr
+  assert bad.returncode != 0 and "--agents: unknown agents ['ddpg']; the grid has sdpg, d4pg" in bad.stderr
   grid.write_text(grid.read_text().replace("baseline: slow", "baseline: fast"))
   bad = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks", "ablations.py"), f"--grid={grid}",
                         f"--runs_dir={runs}", f"--recipe_dir={recipe}", f"--table_dir={out}"],
