@@ -11,8 +11,9 @@ each a fresh process timing ``--steps`` frames after ``--warmup``. ``--setting=p
 (our paper preset); ``recipe``: 256-256 (our control preset; SBX with the same widths). ``--action_repeat``
 (default: the preset's, 1 for both since 2026-12-22; the earlier recipe JSONs are at 2) holds each action k frames on
 both sides, SBX with k gradient steps per agent step (1 update per frame either way). Written: the JSON (every measurement) and a Markdown table beside it (median and
-range over rounds of each agent's frames/s and of each ratio ours / peer). Run it on a quiet machine: nothing else
-may run meanwhile.
+range over rounds of each agent's frames/s and of each ratio ours / peer). ``--cpu=N`` pins every measured process
+to core N (as the learning sweeps run: one process per core), without it XLA's pool spans every core. Run it on a
+quiet machine: nothing else may run meanwhile.
 """
 import json
 import os
@@ -36,6 +37,8 @@ flags.DEFINE_enum("setting", "paper", ["paper", "recipe"], "paper: 400-300, no a
                   "recipe: 256-256 (our control preset, SBX with the same widths).")
 flags.DEFINE_integer("action_repeat", None, "Frames each action is held for, both sides (default: the preset's, 1; "
                      "the recipe's JSONs before 2026-12-22 are at 2).")
+flags.DEFINE_integer("cpu", None, "Pin every measured process, ours and the peer's, to this core (as the learning "
+                     "sweeps run, one process per core); default: not pinned (XLA's pool over every core).")
 flags.DEFINE_list("agents", ["sbx_td3", "sbx_ddpg", "sdpg", "d4pg", "sdpg_p2", "d4pg_p2"], "What to measure.")
 
 # Ours: agent -> extra loop_speed flags. Plain: the defaults (the updates due at each update time in one jitted call:
@@ -43,7 +46,8 @@ flags.DEFINE_list("agents", ["sbx_td3", "sbx_ddpg", "sdpg", "d4pg", "sdpg_p2", "
 # every 2 agent steps, 2 per call (SB3's train_freq=2, gradient_steps=2; a schedule change, same replay ratio).
 # "_d2": TD3's policy delay 2 (the actor and the targets at every second update; an algorithm option).
 # "sdpg_first": SDPG's actor on its first generator only (TD3's first-critic actor; an algorithm option), and
-# "sdpg_first_d2" with the policy delay as well.
+# "sdpg_first_d2" with the policy delay as well. "d4pg_relu_d2": D4PG as close to TD3's update as it gets (plain ReLU
+# torsos, the delayed actor; its categorical critic and single critic stay), to separate the network from the head.
 # Any agent, ours or the peer's, + "_t1": the same process with XLA's single-thread flag (sweep.SINGLE_THREAD_ENV, as
 # the learning sweeps set it). jax 0.10 does not honour it (sdpg_control/experiments/cores.py: only the CPU affinity
 # bounds a process), so "_t1" runs XLA's default pool too; kept so that the earlier results can be rerun.
@@ -51,7 +55,8 @@ OURS = {"sdpg": [], "d4pg": [], "sdpg_k1": ["--updates_per_call=1"], "d4pg_k1": 
         "sdpg_p2": ["--update_period=2"], "d4pg_p2": ["--update_period=2"],
         "sdpg_d2": ["--config=policy_delay=2"], "d4pg_d2": ["--config=policy_delay=2"],
         "sdpg_first": ["--config=actor_generators=first"],
-        "sdpg_first_d2": ["--config=actor_generators=first,policy_delay=2"]}
+        "sdpg_first_d2": ["--config=actor_generators=first,policy_delay=2"],
+        "d4pg_relu_d2": ["--config=network=mlp,policy_delay=2"]}
 
 
 def action_repeat() -> int:
@@ -80,12 +85,14 @@ def environment(agent: str) -> dict:
 
 def measure(agent: str) -> tuple[float, dict]:
   """Env steps/s of one fresh run of ``agent``, and for ours loop_speed's split of the time."""
+  from sdpg_control.experiments import cores
   env, agent = environment(agent), agent.removesuffix("_t1")
   if agent.startswith("sbx_"):
     command = [FLAGS.peer_python, os.path.join(ROOT, "benchmarks", "peer_speed_sbx.py"), f"--algo={agent[4:]}",
                f"--task={FLAGS.task}", f"--warmup={FLAGS.warmup}", f"--steps={FLAGS.steps}",
                f"--setting={FLAGS.setting}", f"--action_repeat={action_repeat()}"]
-    result = subprocess.run(command, capture_output=True, text=True, check=True, env=env)
+    result = subprocess.run(command, capture_output=True, text=True, check=True, env=env,
+                            preexec_fn=cores.preexec(FLAGS.cpu))
     return float(json.loads(result.stdout.strip().splitlines()[-1])["env_steps_per_second"]), {}
   with tempfile.TemporaryDirectory() as tmp:
     out = os.path.join(tmp, "loop.json")
@@ -93,7 +100,7 @@ def measure(agent: str) -> tuple[float, dict]:
     command = [sys.executable, os.path.join(ROOT, "benchmarks", "loop_speed.py"), f"--agents={agent.split('_')[0]}",
                "--updates_per_frame=1.0", f"--warmup={FLAGS.warmup}", f"--steps={FLAGS.steps}", f"--task={FLAGS.task}",
                f"--preset={preset}", f"--action_repeat={action_repeat()}", f"--out={out}"] + OURS[agent]
-    subprocess.run(command, capture_output=True, text=True, check=True, env=env)
+    subprocess.run(command, capture_output=True, text=True, check=True, env=env, preexec_fn=cores.preexec(FLAGS.cpu))
     with open(out) as f:
       loop = json.load(f)["results"][0]
     split = {key: loop[key] for key in ("env_seconds", "acting_seconds", "update_seconds", "other_seconds",
@@ -134,7 +141,10 @@ def main(argv):
   if unknown:
     raise app.UsageError(f"--agents: unknown {unknown}; allowed: sbx_td3, sbx_ddpg, {', '.join(OURS)}, each "
                          "optionally with _t1 (one XLA thread)")
-  from sdpg_control.experiments import sweep
+  from sdpg_control.experiments import cores, sweep
+  if FLAGS.cpu is not None and FLAGS.cpu not in cores.available_cores():
+    raise app.UsageError(f"--cpu={FLAGS.cpu}: not a core this process may use; allowed: "
+                         f"{', '.join(map(str, cores.available_cores()))}")
   if not os.path.exists(FLAGS.peer_python):
     raise app.UsageError(f"no peer at {FLAGS.peer_python}: run bash benchmarks/peer_setup.sh first")
   measurements = []
@@ -145,7 +155,7 @@ def main(argv):
       measurements.append({"round": k, "agent": agent, "env_steps_per_second": speed, **split})
       print(f"round {k}: {agent} {speed:.1f} env steps/s", flush=True)
   table = summary(measurements)
-  result = {"task": FLAGS.task, "setting": FLAGS.setting, "action_repeat": action_repeat(), "warmup": FLAGS.warmup, "steps": FLAGS.steps, "rounds": FLAGS.rounds,
+  result = {"task": FLAGS.task, "setting": FLAGS.setting, "action_repeat": action_repeat(), "warmup": FLAGS.warmup, "steps": FLAGS.steps, "rounds": FLAGS.rounds, "cpu": FLAGS.cpu,
             "date": time.strftime("%Y-%m-%d"), "measurements": measurements, "summary": table}
   sweep.atomic_write(FLAGS.out, json.dumps(result, indent=2))
   sweep.atomic_write(os.path.splitext(FLAGS.out)[0] + ".md", markdown(table))

@@ -31,3 +31,12 @@ print(json.dumps([m.known("d4pg_d2_t1"), m.known("sbx_td3_t1"), m.known("d4pg_t2
   # the caller's own flags kept, the single-thread ones appended; untouched without _t1
   assert flags_t1 == "--xla_dump_to=/nowhere --xla_cpu_multi_thread_eigen=false"
   assert flags_default == "--xla_dump_to=/nowhere"
+
+
+def test_a_core_this_process_may_not_use_is_refused_by_name():
+  # os.cpu_count() + 7 is never among this process's cores; the refusal comes before any measurement
+  bad = os.cpu_count() + 7
+  result = subprocess.run([sys.executable, SCRIPT, "--agents=d4pg", f"--cpu={bad}"], capture_output=True, text=True,
+                          cwd=ROOT)
+  assert result.returncode != 0
+  assert f"--cpu={bad}: not a core this process may use; allowed: " in result.stderr
