@@ -38,6 +38,11 @@ flags.DEFINE_list("agents", None, "With --run, train only these agents' runs of 
 flags.DEFINE_integer("num_cpus", None, "CPUs of the local Ray for each row's sweep (default: all).")
 
 
+def row_agents(grid: dict, row: dict) -> list[str]:
+  """The agents row ``row`` trains (and the table shows): its own ``agents``, or the grid's."""
+  return row.get("agents", grid["agents"])
+
+
 def row_dir(name: str, row: dict) -> str:
   """Where row ``name``'s sweep lives: ``<runs_dir>/<row>``, or the row's own ``sweep_dir`` (a sweep it shares, as
   the paper preset's row shares the learning benchmark's paper sweep, runs/learning_paper)."""
@@ -47,7 +52,7 @@ def row_dir(name: str, row: dict) -> str:
 def sweep_command(grid: dict, name: str, row: dict) -> list[str]:
   """The launch/sweep.py command line that trains row ``name``."""
   command = [sys.executable, os.path.join(ROOT, "launch", "sweep.py"),
-             f"--sweep_dir={row_dir(name, row)}", f"--tasks={','.join(grid['tasks'])}", f"--agents={','.join(row.get('agents', grid['agents']))}",
+             f"--sweep_dir={row_dir(name, row)}", f"--tasks={','.join(grid['tasks'])}", f"--agents={','.join(row_agents(grid, row))}",
              f"--seeds={','.join(str(s) for s in grid['seeds'])}", f"--num_steps={grid['num_steps']}",
              "--eval_every=10000", "--eval_episodes=10", "--checkpoint_every=10000"]
   for key in ("preset", "action_repeat", "updates_per_frame", "update_period"):
@@ -109,7 +114,7 @@ def table(grid: dict, names: list[str]) -> list[dict]:
     runs = runs_of(name)
     base_name = "recipe" if name == "recipe" else grid["rows"][name].get("baseline", "recipe")
     base_runs = runs_of(base_name)
-    agents = grid["agents"] if name == "recipe" else grid["rows"][name].get("agents", grid["agents"])
+    agents = grid["agents"] if name == "recipe" else row_agents(grid, grid["rows"][name])
     for task in grid["tasks"]:
       for agent in agents:   # a row lists only the agents it trains (an SDPG-only row has no D4PG lines)
         at = learning.runs_at(runs, task, agent, "neutral", budget)
@@ -152,7 +157,7 @@ def main(argv):
   if FLAGS.run:
     for name in names:
       row = grid["rows"][name]
-      for agent in row.get("agents", grid["agents"]):
+      for agent in row_agents(grid, row):
         if FLAGS.agents is not None and agent not in FLAGS.agents:
           continue
         command = sweep_command(grid, name, {**row, "agents": [agent]}) + [f"--config={row_config_flag(row, agent)}"]
