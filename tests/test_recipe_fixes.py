@@ -79,6 +79,43 @@ def test_a_saturated_policy_gets_a_gradient_back_only_with_the_penalty(agent):
   np.testing.assert_allclose(grads[1.0], 18.0, rtol=1e-3)
 
 
+@pytest.mark.parametrize("agent", ["d4pg", "sdpg"])
+def test_the_actor_gradient_is_the_dpg_chain_rule(agent):
+  # The actors read the critic at a stop-gradiented action (no second-order pass); their gradient must still be the
+  # DPG's: d loss / d theta = (1 / B) sum_b (d pi(o_b) / d theta)^T (-clip(d rho / d a at a = pi(o_b))), plus the
+  # penalty's, with d rho / d a taken from the critic alone and clipped to an L2 norm (1, the recipe's, for D4PG;
+  # 0.1 for SDPG's tiny critic), some rows above it.
+  # rlax's dpg_loss picks its stop-gradiented target with a lax.select, so autodiff kept the unpicked branch's
+  # second-order path live; reading the critic at stop_gradient(a) drops it without changing the gradient.
+  spec = agent_testing.fake_spec()
+  o = agent_testing.random_transitions(spec, 8).observation
+  measure = risk.parse("cvar0.25")
+  if agent == "d4pg":
+    nets = d4pg_networks(spec, D4PG_TINY)
+    losses = d4pg_losses.make_losses(nets, D4PG_TINY, measure)
+    config, call = D4PG_TINY, lambda p, c: losses.actor(p, c, o)   # dqda_clipping 1 (the recipe's)
+  else:
+    config = SDPGConfig(**{**SDPG_TINY.__dict__, "dqda_clipping": 0.1})   # its tiny critic's gradients are small
+    nets = sdpg_networks(spec, config)
+    losses = sdpg_losses.make_losses(nets, config, measure)
+    q = jax.random.normal(jax.random.PRNGKey(2), (8, 7, 1))
+    call = lambda p, c: losses.actor(p, c, o, q)
+  policy_params = nets.policy_init(jax.random.PRNGKey(0))
+  critic_params = nets.critic_init(jax.random.PRNGKey(1))
+  g = jax.grad(lambda p: call(p, critic_params)[0])(policy_params)
+  dqda = (losses.action_gradients(policy_params, critic_params, o)[0] if agent == "d4pg" else
+          losses.action_gradients(policy_params, critic_params, o, q)[0])              # [B, A]
+  norm = jnp.linalg.norm(dqda, axis=-1, keepdims=True)
+  assert 0 < int(jnp.sum(norm > config.dqda_clipping)) < o.shape[0]
+  dqda = dqda * jnp.minimum(1.0, config.dqda_clipping / norm)   # rlax clips each row to that L2 norm
+  _, pull = jax.vjp(lambda p: nets.policy_pre_tanh(p, o), policy_params)
+  u = nets.policy_pre_tanh(policy_params, o)
+  penalty = jax.grad(lambda u: jnp.mean(config.pre_tanh_penalty * saturation.pre_tanh_penalty(u, config.pre_tanh_bound)))(u)
+  expected = pull(-(1.0 - jnp.tanh(u) ** 2) * dqda / o.shape[0] + penalty)[0]
+  for got, want in zip(jax.tree_util.tree_leaves(g), jax.tree_util.tree_leaves(expected)):
+    np.testing.assert_allclose(got, want, rtol=1e-4, atol=1e-7)
+
+
 def test_behaviour_policy_returns_the_unclipped_action_and_replay_stores_it():
   policy = policies.behaviour_policy(lambda params, o: jnp.full((2,), 0.9), sigma=1.0)
   key = jax.random.PRNGKey(0)

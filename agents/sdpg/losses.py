@@ -141,8 +141,10 @@ def make_losses(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMe
       losses, q_mean = -q_risk, jnp.mean(z)
     else:
       # The same gradient through rlax's DPG loss, with each transition's d rho / d a clipped to an L2 norm first.
+      # The critic is read at a stop-gradiented action: the DPG loss stops the gradient through dqda anyway, but
+      # autodiff still ran the outer backward through the inner one (the generator heads' backward loops again).
       q_risk, vjp, q_mean = jax.vjp(lambda a: _risk_and_mean(actor_apply, risk_measure, critic_params, o_tm1, a, q),
-                                    a, has_aux=True)
+                                    jax.lax.stop_gradient(a), has_aux=True)
       dqda = vjp(jnp.ones_like(q_risk))[0]                                   # [B, A]: rows are independent
       losses = jnp.sum(jax.vmap(rlax.dpg_loss, in_axes=(0, 0, None))(a, dqda, config.dqda_clipping), axis=-1)
     if config.pre_tanh_penalty > 0.0:
