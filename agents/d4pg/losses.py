@@ -88,8 +88,8 @@ def make_losses(networks: D4PGNetworks, config: D4PGConfig, risk_measure: RiskMe
     u = networks.policy_pre_tanh(policy_params, o_tm1)
     a = jnp.tanh(u)
     # The critic is read at a stop-gradiented action: the DPG loss stops the gradient through dqda anyway, but
-    # autodiff still traced and ran its second-order terms (the outer backward through the vmapped inner one): the
-    # same gradient, bit for bit, in 0.68x the actor gradient's time (tests/test_recipe_fixes.py, docs/throughput.md).
+    # autodiff still ran its second-order terms (rlax picks its stop-gradiented target with a lax.select): the same
+    # gradient (tests/test_recipe_fixes.py) in 0.90x the update's time (docs/throughput.md).
     (q, q_mean), dqda = jax.vmap(jax.value_and_grad(q_risk, argnums=2, has_aux=True), in_axes=(None, 0, 0))(
         critic_params, o_tm1, jax.lax.stop_gradient(a))
     losses = jax.vmap(dpg_loss, in_axes=(0, 0, None))(a, dqda, config.dqda_clipping)
