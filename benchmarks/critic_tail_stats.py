@@ -54,6 +54,48 @@ def artefact(atoms: np.ndarray, values: np.ndarray, measure, discount: float, n_
           "gap": (means - risks).tolist()}
 
 
+def approach(atoms: np.ndarray, rewards, goal_value: float, discount: float, n_step: int, iterations: int) -> list:
+  """Projected n-step targets along a deterministic chain: states s_0 .. s_{K-1} earn ``rewards`` [K], then s_K
+  holds forever with a constant reward whose return is ``goal_value``. The probabilities [K + 1, num_atoms] of each
+  state's distribution when every state's target ``R + gamma^n z`` (of s_{k+n}, s_K past the end) is projected
+  (rlax's L2 projection), the goal's being ``fixed_point``. Nothing is random: every true return is a Dirac."""
+  atoms32 = jnp.asarray(atoms, jnp.float32)
+  gamma_n = discount ** n_step
+  goal = fixed_point(atoms, goal_value, discount, n_step, iterations)
+  r_goal = goal_value * (1.0 - discount)
+  k_last = len(rewards)
+  r = np.concatenate([np.asarray(rewards, np.float64), np.full(n_step, r_goal)])
+  probs = [None] * k_last + [goal]
+  for k in range(k_last - 1, -1, -1):
+    r_n = float(sum(discount ** i * r[k + i] for i in range(n_step)))
+    p_next = probs[min(k + n_step, k_last)]
+    probs[k] = np.asarray(_project(atoms32, jnp.asarray(p_next, jnp.float32), jnp.float32(r_n),
+                                   jnp.float32(gamma_n)), np.float64)
+  return probs
+
+
+@jax.jit
+def _project(atoms, p, r_n, gamma_n):
+  return rlax.categorical_l2_project(r_n + gamma_n * atoms, p, atoms)
+
+
+def true_values(rewards, goal_value: float, discount: float) -> np.ndarray:
+  """The chain's returns [K + 1] of ``approach``: V_K = goal_value, V_k = r_k + gamma V_{k+1}."""
+  v = [float(goal_value)]
+  for r_k in reversed(list(rewards)):
+    v.append(float(r_k) + discount * v[-1])
+  return np.array(v[::-1])
+
+
+def chain_start(atoms, rewards, goal_value, discount, n_step, iterations) -> dict:
+  """The start state s_0 of ``approach``'s chain: its true return, the projected distribution's mean and CVaR-0.1."""
+  import risk
+  probs = approach(atoms, rewards, goal_value, discount, n_step, iterations)[0]
+  cvar = risk.parse("cvar0.1").from_categorical(np.asarray(probs, np.float32), np.asarray(atoms, np.float32))
+  return {"true": float(true_values(rewards, goal_value, discount)[0]), "mean": float(probs @ atoms),
+          "cvar": float(cvar)}
+
+
 def tail_row(workdir: str) -> dict:
   """One run's row: the critic's mean and CVaR-0.1 at the start states against Monte-Carlo's, and their errors."""
   path = os.path.join(workdir, "evaluation", "report.json")

@@ -1,4 +1,7 @@
-"""benchmarks/critic_tail_stats.py (behind categorical_tail.py): the categorical CVaR artefact, checked by hand."""
+"""benchmarks/critic_tail_stats.py (behind categorical_tail.py and categorical_chain.py): the categorical CVaR
+artefact, checked by hand."""
+import os
+
 import numpy as np
 import pytest
 
@@ -49,3 +52,46 @@ def test_a_finer_grid_shrinks_the_artefact():
 def test_malformed_supports_are_refused_by_name(text):
   with pytest.raises(ValueError, match=repr(text).replace("[", r"\[")):
     tail.parse_support(text)
+
+
+SMALL = np.array([0.0, 10.0, 20.0])  # three atoms, spacing 10
+
+
+def test_an_approach_chain_by_hand_one_step_targets():
+  # gamma = 0.5, n = 1, three zero-reward steps s_0, s_1, s_2 before the goal s_3, whose return is 20 (reward 10
+  # forever: 10 / (1 - 0.5) = 20, on an atom, so its fixed point is the Dirac at 20). Backwards: s_2's target is
+  # 0 + 0.5 * 20 = 10 (an atom: a Dirac); s_1's is 0.5 * 10 = 5, split 1/2 on 0 and 1/2 on 10; s_0's maps 0 to 0 and
+  # 10 to 5, the 5 split again: 1/2 + 1/4 = 3/4 on 0, 1/4 on 10. Mean 2.5 = the true 0.5^3 * 20; CVaR-0.1 0.
+  probs = tail.approach(SMALL, [0.0, 0.0, 0.0], 20.0, discount=0.5, n_step=1, iterations=100)
+  np.testing.assert_allclose(np.array(probs), [[0.75, 0.25, 0], [0.5, 0.5, 0], [0, 1, 0], [0, 0, 1]], atol=1e-6)
+  np.testing.assert_allclose(tail.true_values([0.0, 0.0, 0.0], 20.0, 0.5), [2.5, 5.0, 10.0, 20.0])
+  start = tail.chain_start(SMALL, [0.0, 0.0, 0.0], 20.0, 0.5, 1, 100)
+  assert start == pytest.approx({"true": 2.5, "mean": 2.5, "cvar": 0.0}, abs=1e-5)
+
+
+def test_an_approach_chain_by_hand_two_step_targets():
+  # The same chain with n = 2 (gamma^2 = 0.25; past s_3 every state is the goal, reward 10): s_2's target is
+  # r_2 + 0.5 r_3 + 0.25 z(s_3) = 0 + 5 + 0.25 * 20 = 10 (a Dirac); s_1's is 0 + 0 + 0.25 * 20 = 5 (z of s_3 again):
+  # 1/2 on 0 and 10; s_0's is 0.25 z(s_2) = 2.5 from the Dirac at 10: 3/4 on 0, 1/4 on 10. The same distributions as
+  # with n = 1, reached by other targets: s_1 and s_0 each bootstrap once, from s_3 and s_2.
+  probs = tail.approach(SMALL, [0.0, 0.0, 0.0], 20.0, discount=0.5, n_step=2, iterations=100)
+  np.testing.assert_allclose(np.array(probs), [[0.75, 0.25, 0], [0.5, 0.5, 0], [0, 1, 0], [0, 0, 1]], atol=1e-6)
+
+
+def test_the_approach_artefact_grows_along_the_chain_and_a_finer_grid_shrinks_it():
+  # 130 zero-reward steps before a goal worth 100 (true start 100 * 0.99^130 = 27.1), 3-step targets: D4PG's support
+  # leaves a CVaR-0.1 of 8.1 at the start, 201 atoms 20.8 (benchmarks/results/categorical_chain.md); the mean is kept.
+  coarse = tail.chain_start(ATOMS, np.zeros(130), 100.0, 0.99, 3, 3000)
+  fine = tail.chain_start(np.linspace(-150.0, 250.0, 201), np.zeros(130), 100.0, 0.99, 3, 3000)
+  np.testing.assert_allclose([coarse["true"], coarse["mean"], fine["mean"]], 100 * 0.99 ** 130, atol=0.05)
+  assert coarse["cvar"] == pytest.approx(8.1, abs=0.1) and fine["cvar"] == pytest.approx(20.8, abs=0.1)
+  assert tail.chain_start(ATOMS, np.zeros(25), 100.0, 0.99, 3, 3000)["cvar"] > coarse["cvar"] + 40  # 60.4: nearer
+
+
+def test_categorical_chain_refuses_malformed_steps_by_name():
+  import subprocess
+  import sys
+  script = os.path.join(benchmark_modules.BENCHMARKS, "categorical_chain.py")
+  done = subprocess.run([sys.executable, script, "--approach_steps=10,x"], capture_output=True, text=True,
+                        timeout=120)
+  assert done.returncode != 0 and "--approach_steps=10,x" in done.stderr and "whole numbers" in done.stderr
