@@ -29,7 +29,7 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-from critic_tail_stats import chain_start, parse_support, tail_row  # noqa: E402
+from critic_tail_stats import chain_start, parse_support, slip_free_rewards, tail_row  # noqa: E402
 
 FLAGS = flags.FLAGS
 flags.DEFINE_list("supports", ["-150:250:51", "-150:250:101", "-150:250:201", "-150:150:51"],
@@ -64,19 +64,15 @@ def run_chain(workdir: str) -> dict:
   repeat = run.saved["experiment"]["action_repeat"]
   policy = jax.jit(run.builder.make_policy(run.spec, evaluation=True))
   params = run.learner.get_variables(["policy"])[0]
-  clean = []
-  for _ in range(FLAGS.episodes):
-    _, rewards, _ = rollout(run.env, policy, params, repeat)
-    if not np.any(rewards == penalty):
-      clean.append(rewards.reshape(-1, repeat).sum(axis=1))   # reward per agent step
+  episodes = [rollout(run.env, policy, params, repeat)[1] for _ in range(FLAGS.episodes)]
+  rewards, clean = slip_free_rewards(episodes, penalty, repeat)
   if not clean:
     raise ValueError(f"{workdir!r}: every one of {FLAGS.episodes} episodes has a penalty; raise --episodes")
-  rewards = np.mean(clean, axis=0)
   goal_value = float(rewards[-FLAGS.tail_steps:].mean()) / (1.0 - config.discount)
   atoms = np.linspace(config.vmin, config.vmax, config.num_atoms)
   row = chain_start(atoms, rewards, goal_value, config.discount, config.n_step, FLAGS.iterations)
   report = tail_row(workdir)
-  return {"run": os.path.basename(os.path.normpath(workdir)), "risk": report["risk"], "clean_episodes": len(clean),
+  return {"run": os.path.basename(os.path.normpath(workdir)), "risk": report["risk"], "clean_episodes": clean,
           "support": f"{config.vmin:g}:{config.vmax:g}:{config.num_atoms}", "chain_true": row["true"],
           "chain_mean": row["mean"], "chain_cvar": row["cvar"], "predicted_mean": report["predicted_mean"],
           "predicted_cvar": report["predicted_cvar"], "monte_carlo_mean": report["monte_carlo_mean"],

@@ -96,6 +96,14 @@ def chain_start(atoms, rewards, goal_value, discount, n_step, iterations) -> dic
           "cvar": float(cvar)}
 
 
+def slip_free_rewards(episodes, penalty: float, repeat: int):
+  """The mean reward of each agent step [T] over the episodes [E][T * repeat frames] that never pay ``penalty``, and
+  how many those are; (None, 0) when every episode does. Frames are summed per agent step (the action repeat)."""
+  clean = [np.asarray(r, np.float64).reshape(-1, repeat).sum(axis=1) for r in episodes
+           if not np.any(np.asarray(r) == penalty)]
+  return (np.mean(clean, axis=0) if clean else None), len(clean)
+
+
 def tail_row(workdir: str) -> dict:
   """One run's row: the critic's mean and CVaR-0.1 at the start states against Monte-Carlo's, and their errors."""
   path = os.path.join(workdir, "evaluation", "report.json")

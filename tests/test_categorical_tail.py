@@ -95,3 +95,14 @@ def test_categorical_chain_refuses_malformed_steps_by_name():
   done = subprocess.run([sys.executable, script, "--approach_steps=10,x"], capture_output=True, text=True,
                         timeout=120)
   assert done.returncode != 0 and "--approach_steps=10,x" in done.stderr and "whole numbers" in done.stderr
+
+
+def test_slip_free_rewards_by_hand():
+  # Three episodes of 4 frames at action repeat 2 (2 agent steps each), the penalty -30: the second slips, so the
+  # mean is over the first and third: agent step 0 pays (0.1 + 0.2) and (0.3 + 0.4), mean (0.3 + 0.7) / 2 = 0.5;
+  # step 1 pays (0.5 + 0.5) and (1.0 + 1.0), mean (1.0 + 2.0) / 2 = 1.5.
+  episodes = [[0.1, 0.2, 0.5, 0.5], [0.1, -30.0, 0.5, 0.5], [0.3, 0.4, 1.0, 1.0]]
+  rewards, clean = tail.slip_free_rewards(episodes, -30.0, repeat=2)
+  assert clean == 2
+  np.testing.assert_allclose(rewards, [0.5, 1.5])
+  assert tail.slip_free_rewards(episodes[1:2], -30.0, repeat=2) == (None, 0)
