@@ -19,7 +19,6 @@ reward of each control step, and that sequence, followed by its last ``--tail_st
 start state's CVaR-0.1 is what the projection alone leaves of a return with no slip in it; the run's report
 (``evaluation/report.json``) gives the critic's predicted CVaR-0.1 at the start states and Monte-Carlo's.
 """
-import glob
 import json
 import os
 import sys
@@ -29,7 +28,7 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-from critic_tail_stats import chain_start, parse_support, slip_free_rewards, tail_row  # noqa: E402
+from critic_tail_stats import chain_start, expand, parse_support, slip_free_rewards, tail_row  # noqa: E402
 
 FLAGS = flags.FLAGS
 flags.DEFINE_list("supports", ["-150:250:51", "-150:250:101", "-150:250:201", "-150:150:51"],
@@ -53,6 +52,7 @@ def run_chain(workdir: str) -> dict:
   from fixed_level_run import open_fixed_level_run
   from risky_path_stats import rollout
 
+  report = tail_row(workdir)   # first: a run without its evaluation report fails before any rollout
   run = open_fixed_level_run(workdir, FLAGS.seed)
   if run.saved["agent"] != "d4pg":
     raise ValueError(f"{workdir!r} is a {run.saved['agent']} run; the chain is on a categorical critic's support "
@@ -71,7 +71,6 @@ def run_chain(workdir: str) -> dict:
   goal_value = float(rewards[-FLAGS.tail_steps:].mean()) / (1.0 - config.discount)
   atoms = np.linspace(config.vmin, config.vmax, config.num_atoms)
   row = chain_start(atoms, rewards, goal_value, config.discount, config.n_step, FLAGS.iterations)
-  report = tail_row(workdir)
   return {"run": os.path.basename(os.path.normpath(workdir)), "risk": report["risk"], "clean_episodes": clean,
           "support": f"{config.vmin:g}:{config.vmax:g}:{config.num_atoms}", "chain_true": row["true"],
           "chain_mean": row["mean"], "chain_cvar": row["cvar"], "predicted_mean": report["predicted_mean"],
@@ -124,9 +123,10 @@ def main(argv):
                     **chain_start(atoms, np.zeros(k), FLAGS.goal_value, FLAGS.discount, FLAGS.n_step,
                                   FLAGS.iterations)}
                    for text, atoms in supports for k in steps]
-  workdirs = sorted({d for pattern in FLAGS.workdirs for d in glob.glob(pattern) if os.path.isdir(d)})
-  if FLAGS.workdirs and not workdirs:
-    raise app.UsageError(f"--workdirs={','.join(FLAGS.workdirs)}: no run folder matches")
+  try:
+    workdirs = expand(FLAGS.workdirs)
+  except ValueError as e:
+    raise app.UsageError(str(e))
   run_rows = []
   for workdir in workdirs:
     try:
