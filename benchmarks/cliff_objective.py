@@ -17,8 +17,6 @@ import os
 
 from absl import app, flags
 import cliff_stats  # noqa: E402  (the benchmarks folder is on sys.path when run as a script)
-import penalty_rules  # noqa: E402
-from sdpg_control.envs import risky
 from sdpg_control.experiments.config import PRESETS
 
 FLAGS = flags.FLAGS
@@ -51,12 +49,9 @@ def markdown(table, level, action_repeat: int) -> str:
 def main(argv):
   del argv
   try:
-    rules = [penalty_rules.parse_band_rule(text) for text in FLAGS.rules]
+    rules = cliff_stats.band_rules(FLAGS.rules)
   except ValueError as e:
     raise app.UsageError(f"--rules: {e}")
-  if not rules:
-    task = risky.CliffPointMass()
-    rules = [(task.prob, task.penalty)]
   holds = [float(x) for x in FLAGS.holds]
   repeat = FLAGS.action_repeat or PRESETS["control"]["action_repeat"]
   if EPISODE_STEPS % repeat:

@@ -19,8 +19,6 @@ import os
 
 from absl import app, flags
 import cliff_stats  # noqa: E402  (the benchmarks folder is on sys.path when run as a script)
-import penalty_rules  # noqa: E402
-from sdpg_control.envs import risky
 
 FLAGS = flags.FLAGS
 flags.DEFINE_list("holds", ["0.12", "0.15", "0.18", "0.21", "0.24", "0.27"], "Positions x* the policies hold.")
@@ -34,12 +32,9 @@ flags.DEFINE_string("out", "", "Write the table as JSON here (and the markdown b
 def main(argv):
   del argv
   try:
-    rules = [penalty_rules.parse_band_rule(text) for text in FLAGS.rules]
+    rules = cliff_stats.band_rules(FLAGS.rules)
   except ValueError as e:
     raise app.UsageError(f"--rules: {e}")
-  if not rules:
-    task = risky.CliffPointMass()
-    rules = [(task.prob, task.penalty)]
   holds = [float(x) for x in FLAGS.holds]
   table = cliff_stats.rules_table(holds, rules, FLAGS.episodes, FLAGS.discount, FLAGS.draws)
   command = (f"python benchmarks/cliff_scripted.py --holds={','.join(FLAGS.holds)} --episodes={FLAGS.episodes} "

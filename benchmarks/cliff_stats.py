@@ -7,6 +7,16 @@ import penalty_rules  # noqa: E402  (the benchmarks folder is on sys.path when r
 from sdpg_control.envs import risky
 
 
+def band_rules(texts) -> list:
+  """``--rules`` of the cliff scripts: each ``p:c`` text parsed (``penalty_rules.parse_band_rule``; a bad one raises
+  ValueError naming it), or, with none given, the task's own rule ``[(prob, penalty)]``."""
+  rules = [penalty_rules.parse_band_rule(text) for text in texts]
+  if not rules:
+    task = risky.CliffPointMass()
+    rules = [(task.prob, task.penalty)]
+  return rules
+
+
 def hold_policy(x_target: float):
   """PD on x towards ``x_target`` and on y towards 0, both clipped to the actuators' [-1, 1]."""
   def policy(position, velocity):

@@ -317,6 +317,19 @@ def test_point_mass_cliff_scripted_trade_off():
   assert far["risk_events_per_episode"] < near["risk_events_per_episode"] - 1
 
 
+def test_cliff_band_rules_parse_or_default_to_the_task_rule():
+  # The cliff scripts' --rules: none given is point_mass_cliff's own rule (p = 0.015, c = -15); "0.03:-30" is
+  # (0.03, -30.0); a text that is not p:c, or a p outside [0, 1], raises naming the text.
+  import benchmark_modules  # noqa: E402
+  cliff_stats = benchmark_modules.load("cliff_stats.py", "cliff_stats")
+  assert cliff_stats.band_rules([]) == [(0.015, -15.0)]
+  assert cliff_stats.band_rules(["0.03:-30", "0:-5"]) == [(0.03, -30.0), (0.0, -5.0)]
+  with pytest.raises(ValueError, match="'0.03'"):
+    cliff_stats.band_rules(["0.03"])
+  with pytest.raises(ValueError, match="'1.5:-30'"):
+    cliff_stats.band_rules(["1.5:-30"])
+
+
 def test_point_mass_cliff_steep_is_the_cliff_with_its_own_rule():
   env = envs.make_environment("point_mass_cliff_steep", seed=0, time_limit=100.0)
   task = env.task
