@@ -284,6 +284,20 @@ def test_gradient_cosine_by_hand():
   assert float(diagnostics.gradient_cosine(g_risk[:1], g_mean[:1])) == pytest.approx(1.0)
 
 
+def test_actor_diagnostics_by_hand():
+  from sdpg_control import diagnostics
+  g_risk = jnp.array([[1.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
+  g_mean = jnp.array([[1.0, 0.0], [0.0, 2.0], [-1.0, -1.0]])
+  # |u| sorted = 0, 1, ..., 5; linear interpolation at position q (6 - 1): p50 at 2.5 -> 2 + 0.5 (3 - 2) = 2.5,
+  # p99 at 0.99 * 5 = 4.95 -> 4 + 0.95 (5 - 4) = 4.95
+  u = jnp.array([[0.0, -1.0], [2.0, -3.0], [4.0, -5.0]])
+  d = diagnostics.actor_diagnostics(g_risk, g_mean, u)
+  assert sorted(d) == ["pre_tanh_p50", "pre_tanh_p99", "risk_mean_grad_cosine"]
+  assert float(d["risk_mean_grad_cosine"]) == pytest.approx(0.0, abs=1e-6)  # as test_gradient_cosine_by_hand
+  assert float(d["pre_tanh_p50"]) == pytest.approx(2.5)
+  assert float(d["pre_tanh_p99"]) == pytest.approx(4.95)
+
+
 @pytest.mark.parametrize("agent", ["sdpg", "d4pg"])
 def test_learner_diagnostics_cosine_is_one_for_neutral_and_logged(agent, tmp_path):
   spec = agent_testing.fake_spec()

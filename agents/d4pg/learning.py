@@ -11,7 +11,7 @@ from agents.d4pg.losses import make_losses
 from agents.d4pg.networks import D4PGNetworks
 from risk import RiskMeasure
 from sdpg_control import diagnostics as diagnostics_lib
-from sdpg_control import learners, saturation, types
+from sdpg_control import learners, types
 
 
 class TrainingState(NamedTuple):
@@ -77,9 +77,8 @@ def make_diagnostics(networks: D4PGNetworks, config: D4PGConfig, risk_measure: R
 
   def diagnostics(state: TrainingState, batch: types.Transition):
     g_risk, g_mean = losses.action_gradients(state.policy_params, state.critic_params, batch.observation)
-    u = networks.policy_pre_tanh(state.policy_params, batch.observation)
-    return {"risk_mean_grad_cosine": diagnostics_lib.gradient_cosine(g_risk, g_mean),
-            **saturation.pre_tanh_percentiles(u)}
+    return diagnostics_lib.actor_diagnostics(g_risk, g_mean,
+                                             networks.policy_pre_tanh(state.policy_params, batch.observation))
 
   return diagnostics
 

@@ -11,7 +11,7 @@ from agents.sdpg.losses import make_losses
 from agents.sdpg.networks import SDPGNetworks
 from risk import RiskMeasure
 from sdpg_control import diagnostics as diagnostics_lib
-from sdpg_control import learners, saturation, types
+from sdpg_control import learners, types
 
 
 class TrainingState(NamedTuple):
@@ -113,9 +113,8 @@ def make_diagnostics(networks: SDPGNetworks, config: SDPGConfig, risk_measure: R
   def diagnostics(state: TrainingState, batch: SDPGBatch):
     g_risk, g_mean = losses.action_gradients(state.policy_params, state.critic_params,
                                              batch.transitions.observation, batch.noise[2])
-    u = networks.policy_pre_tanh(state.policy_params, batch.transitions.observation)
-    return {"risk_mean_grad_cosine": diagnostics_lib.gradient_cosine(g_risk, g_mean),
-            **saturation.pre_tanh_percentiles(u)}
+    return diagnostics_lib.actor_diagnostics(g_risk, g_mean,
+                                             networks.policy_pre_tanh(state.policy_params, batch.transitions.observation))
 
   return diagnostics
 
