@@ -25,7 +25,8 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-from tail_chain_stats import chain_at, cvar, n_step_reward_law, sample_fixed_point, true_returns  # noqa: E402
+from tail_chain_stats import (chain_at, cvar, measure_key, n_step_reward_law, sample_fixed_point,  # noqa: E402
+                              true_returns)
 
 FLAGS = flags.FLAGS
 flags.DEFINE_list("holds", ["0.15", "0.2"], "Hold positions x on the steep cliff.")
@@ -37,6 +38,8 @@ flags.DEFINE_list("truth_only", [], "Risk measures (risk package specs, e.g. cva
                   "truth's mean and these measures per hold, no fixed point (the objective each actor would climb).")
 flags.DEFINE_integer("action_repeat", None, "Frames per agent step (default: the recipe's, 1; the results made "
                      "before 2026-12-22 used 2).", lower_bound=1)
+flags.DEFINE_list("measures", ["cvar0.1"], "Risk measures (risk package specs) of the fixed point and of the truth "
+                  "reported beside the mean (e.g. cvar0.1,wang-0.75).")
 flags.DEFINE_string("out", "", "JSON output (a .md table beside it).")
 
 GAMMA = 0.99   # the recipe's discount per agent step
@@ -64,6 +67,11 @@ def truth_table(measures) -> tuple[str, list]:
   return "\n".join(lines) + "\n\nBest hold: " + ", ".join(f"{m} {x}" for m, x in best.items()) + "\n", rows
 
 
+def values_text(row: dict, prefix: str, measures: dict) -> str:
+  """``mean / measure / ...`` of a row's ``prefix`` columns (fixed_point or true), two decimals."""
+  return " / ".join(f"{row[f'{prefix}_{k}']:.2f}" for k in ["mean"] + list(measures))
+
+
 def main(argv):
   del argv
   import risk
@@ -76,12 +84,15 @@ def main(argv):
                                                 "date": time.strftime("%Y-%m-%d"), "rows": rows}, indent=2))
       sweep.atomic_write(os.path.splitext(FLAGS.out)[0] + ".md", text)
     return
-  measure = risk.parse("cvar0.1")
+  measures = {measure_key(m): risk.parse(m) for m in FLAGS.measures}
   rows = []
   smallest = min(int(n) for n in FLAGS.num_samples)
   for hold in (float(x) for x in FLAGS.holds):
     chain = chain_at(hold, frames(), GAMMA)
     truth = true_returns(chain, np.random.default_rng(0), FLAGS.episodes, horizon=1500)
+    truth_sorted = np.sort(truth)[None].astype(np.float32)
+    true_values = {f"true_{k}": (cvar(truth, 0.1) if k == "cvar_0.1" else float(m.from_samples(truth_sorted)[0]))
+                   for k, m in measures.items()}
     for n_step in (int(k) for k in FLAGS.n_steps):
       values, probs = n_step_reward_law(chain, n_step)
       p_transition = 1.0 - float(probs[-1])   # the highest value is the one without a slip
@@ -93,19 +104,21 @@ def main(argv):
           rows.append({"hold": hold, "action_repeat": chain.frames, "slip_p_per_frame": chain.p, "n_step": n_step, "num_samples": n,
                        "kappa": kappa, "slip_p_per_transition": p_transition, "lowest_level": 1.0 / (2 * n),
                        "fixed_point_mean": float(z.mean()),
-                       "fixed_point_cvar_0.1": float(measure.from_samples(z[None])[0]),
+                       **{f"fixed_point_{k}": float(m.from_samples(z[None].astype(np.float32))[0])
+                          for k, m in measures.items()},
                        "no_slip_value": chain.frames * chain.reward / (1 - GAMMA),
-                       "true_mean": float(truth.mean()), "true_cvar_0.1": cvar(truth, 0.1)})
+                       "true_mean": float(truth.mean()), **true_values})
           r = rows[-1]
           print(f"x={hold} n_step={n_step} n={n} kappa={kappa}: p/transition {p_transition:.4f} vs 1/(2n) "
-                f"{r['lowest_level']:.4f}; fixed point {r['fixed_point_mean']:.2f} / {r['fixed_point_cvar_0.1']:.2f}, "
-                f"truth {r['true_mean']:.2f} / {r['true_cvar_0.1']:.2f}", flush=True)
-  lines = ["| hold x | n-step | samples n | Huber kappa | slip p per transition | 1 / (2n) | fixed point: mean / "
-           "CVaR-0.1 | truth: mean / CVaR-0.1 |", "|---|---|---|---|---|---|---|---|"]
+                f"{r['lowest_level']:.4f}; fixed point {values_text(r, 'fixed_point', measures)}, "
+                f"truth {values_text(r, 'true', measures)}", flush=True)
+  names = " / ".join(["mean"] + [m.replace("cvar0.1", "CVaR-0.1") for m in FLAGS.measures])
+  lines = ["| hold x | n-step | samples n | Huber kappa | slip p per transition | 1 / (2n) | fixed point: "
+           f"{names} | truth: {names} |", "|---|---|---|---|---|---|---|---|"]
   for r in rows:
     lines.append(f"| {r['hold']} | {r['n_step']} | {r['num_samples']} | {r['kappa']:g} | "
-                 f"{r['slip_p_per_transition']:.4f} | {r['lowest_level']:.4f} | {r['fixed_point_mean']:.2f} / "
-                 f"{r['fixed_point_cvar_0.1']:.2f} | {r['true_mean']:.2f} / {r['true_cvar_0.1']:.2f} |")
+                 f"{r['slip_p_per_transition']:.4f} | {r['lowest_level']:.4f} | "
+                 f"{values_text(r, 'fixed_point', measures)} | {values_text(r, 'true', measures)} |")
   text = "\n".join(lines) + "\n"
   print(text)
   if FLAGS.out:

@@ -116,3 +116,10 @@ def sample_fixed_point(chain: Chain, n_step: int, num_samples: int, kappa: float
     if done:
       break
   return np.sort(z)
+
+
+def measure_key(spec: str) -> str:
+  """A risk measure's column name in the fixed-point rows: ``cvar0.1`` -> ``cvar_0.1``, ``wang-0.75`` ->
+  ``wang_-0.75``, ``neutral`` -> ``neutral`` (the name, then its parameter after an underscore)."""
+  name = spec.rstrip("-.0123456789")
+  return f"{name}_{spec[len(name):]}" if len(name) < len(spec) else name

@@ -92,3 +92,9 @@ def test_a_slip_below_the_lowest_level_is_invisible_to_the_sample_critic():
   # each); cumulative 0.15, 0.30, 0.65, 1: a = -9 + b / 2 and b = 1 + b / 2, so b = 2 and a = -8.
   sees = chain_stats.sample_fixed_point(Chain(1.0, -9.0, 0.3, 1, 0.5), n_step=1, num_samples=2)
   assert np.allclose(sees, [-8.0, 2.0])
+
+
+def test_measure_key():
+  assert chain_stats.measure_key("cvar0.1") == "cvar_0.1"     # the column the fixed-point rows have always had
+  assert chain_stats.measure_key("wang-0.75") == "wang_-0.75"
+  assert chain_stats.measure_key("neutral") == "neutral"
