@@ -10,8 +10,8 @@ no-slip value, the critic stays a point there, and so it stays (the projected op
 point is its only fixed point; Dabney et al. 2018). On the steep cliff's one-state chain of a mass held at x
 (``tail_chain_stats.chain_at``; the recipe's discount 0.99 per agent step, ``--action_repeat`` frames per agent step:
 the recipe's 1 by default, 2 for the results made before 2026-12-22) this prints, per hold, n-step and sample
-count, the slip probability per transition against 1 / (2n), the fixed point's mean and CVaR-0.1 (the risk
-package's sample CVaR) and the truth's (Monte-Carlo). ``--kappas``: the Huber thresholds of the loss (0: the
+count, the slip probability per transition against 1 / (2n), the fixed point's mean and ``--measures`` (CVaR-0.1
+by default; the risk package's sample measures) and the truth's (Monte-Carlo). ``--kappas``: the Huber thresholds of the loss (0: the
 quantile loss; SDPG's default is 1, computed for the smallest sample count only, as it is slow). No learning, no
 network: seconds.
 """
