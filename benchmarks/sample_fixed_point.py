@@ -11,9 +11,9 @@ point is its only fixed point; Dabney et al. 2018). On the steep cliff's one-sta
 (``tail_chain_stats.chain_at``; the recipe's discount 0.99 per agent step, ``--action_repeat`` frames per agent step:
 the recipe's 1 by default, 2 for the results made before 2026-12-22) this prints, per hold, n-step and sample
 count, the slip probability per transition against 1 / (2n), the fixed point's mean and ``--measures`` (CVaR-0.1
-by default; the risk package's sample measures) and the truth's (Monte-Carlo). ``--kappas``: the Huber thresholds of the loss (0: the
-quantile loss; SDPG's default is 1, computed for the smallest sample count only, as it is slow). No learning, no
-network: seconds.
+by default; the risk package's sample measures) and the truth's (Monte-Carlo). ``--kappas``: the Huber thresholds
+of the loss (0: the quantile loss; SDPG's default is 1, computed for the smallest sample count only, as it is
+slow). No learning, no network: seconds.
 """
 import json
 import os
@@ -91,6 +91,8 @@ def main(argv):
     chain = chain_at(hold, frames(), GAMMA)
     truth = true_returns(chain, np.random.default_rng(0), FLAGS.episodes, horizon=1500)
     truth_sorted = np.sort(truth)[None].astype(np.float32)
+    # CVaR-0.1 of the truth as the committed tables have it (tail_chain_stats.cvar, float64); others from the risk
+    # package (the same mean of the lowest tenth at the default 100000 episodes, to float32 precision).
     true_values = {f"true_{k}": (cvar(truth, 0.1) if k == "cvar_0.1" else float(m.from_samples(truth_sorted)[0]))
                    for k, m in measures.items()}
     for n_step in (int(k) for k in FLAGS.n_steps):

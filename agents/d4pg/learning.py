@@ -77,8 +77,8 @@ def make_diagnostics(networks: D4PGNetworks, config: D4PGConfig, risk_measure: R
 
   def diagnostics(state: TrainingState, batch: types.Transition):
     g_risk, g_mean = losses.action_gradients(state.policy_params, state.critic_params, batch.observation)
-    return diagnostics_lib.actor_diagnostics(g_risk, g_mean,
-                                             networks.policy_pre_tanh(state.policy_params, batch.observation))
+    u = networks.policy_pre_tanh(state.policy_params, batch.observation)
+    return diagnostics_lib.actor_diagnostics(g_risk, g_mean, u)
 
   return diagnostics
 

@@ -113,8 +113,8 @@ def make_diagnostics(networks: SDPGNetworks, config: SDPGConfig, risk_measure: R
   def diagnostics(state: TrainingState, batch: SDPGBatch):
     g_risk, g_mean = losses.action_gradients(state.policy_params, state.critic_params,
                                              batch.transitions.observation, batch.noise[2])
-    return diagnostics_lib.actor_diagnostics(g_risk, g_mean,
-                                             networks.policy_pre_tanh(state.policy_params, batch.transitions.observation))
+    u = networks.policy_pre_tanh(state.policy_params, batch.transitions.observation)
+    return diagnostics_lib.actor_diagnostics(g_risk, g_mean, u)
 
   return diagnostics
 
