@@ -251,18 +251,26 @@ def test_speed_penalty_model_by_hand(tmp_path):
   root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
   out = tmp_path / "model.json"
   result = subprocess.run([sys.executable, os.path.join(root, "benchmarks", "speed_penalty_model.py"),
-                           "--rules=3:1:-5", "--speeds=3,4,12", "--episodes=2", "--steps=4", "--discount=0.5",
-                           f"--out={out}"], capture_output=True, text=True, timeout=300,
-                          env={**os.environ, "JAX_PLATFORMS": "cpu"})
+                           "--rules=3:1:-5,3..5:1:-5", "--speeds=3,4,5,12", "--episodes=2", "--steps=4",
+                           "--discount=0.5", "--measures=cvar0.1,wang-0.75", f"--out={out}"],
+                          capture_output=True, text=True, timeout=300, env={**os.environ, "JAX_PLATFORMS": "cpu"})
   assert result.returncode == 0, result.stderr[-2000:]
-  rows = {row["v"]: row for row in json.loads(out.read_text())["rows"]}
+  rows = {(row["rule"], row["v"]): row for row in json.loads(out.read_text())["rows"]}
+  step = {v: rows[("3:1:-5", v)] for v in (3.0, 4.0, 12.0)}
   # At v_max itself nothing is penalised: 4 steps of 3 / 10 = 1.2; discounted 0.3 (1 + .5 + .25 + .125) = 0.5625.
-  assert rows[3.0]["return_mean"] == pytest.approx(1.2) and rows[3.0]["return_cvar_0.1"] == pytest.approx(1.2)
-  assert rows[3.0]["discounted_mean"] == pytest.approx(0.5625) and rows[3.0]["penalties_per_episode"] == 0
+  assert step[3.0]["return_mean"] == pytest.approx(1.2) and step[3.0]["return_cvar_0.1"] == pytest.approx(1.2)
+  assert step[3.0]["discounted_mean"] == pytest.approx(0.5625) and step[3.0]["penalties_per_episode"] == 0
   # Above it with p = 1 every step is the penalty: 4 * -5 = -20; discounted -5 * 1.875 = -9.375.
-  assert rows[4.0]["return_mean"] == pytest.approx(-20.0) and rows[4.0]["discounted_cvar_0.1"] == pytest.approx(-9.375)
-  assert rows[4.0]["penalties_per_episode"] == 4
-  assert rows[12.0]["return_mean"] == pytest.approx(-20.0)  # the capped reward 1 is replaced just the same
+  assert step[4.0]["return_mean"] == pytest.approx(-20.0) and step[4.0]["discounted_cvar_0.1"] == pytest.approx(-9.375)
+  assert step[4.0]["penalties_per_episode"] == 4
+  assert step[12.0]["return_mean"] == pytest.approx(-20.0)  # the capped reward 1 is replaced just the same
+  # Every return is the same number, so every measure is that number: Wang's column equals the mean.
+  assert step[4.0]["discounted_wang_-0.75"] == pytest.approx(-9.375)
+  # The graded rule 3..5: probability 0 at 3 m/s, 1 ((5 - 3) / 2)^2 = 1 from 5 m/s on.
+  graded = {v: rows[("3..5:1:-5", v)] for v in (3.0, 5.0)}
+  assert graded[3.0]["return_mean"] == pytest.approx(1.2) and graded[3.0]["penalties_per_episode"] == 0
+  assert graded[5.0]["return_wang_-0.75"] == pytest.approx(-20.0) and graded[5.0]["penalties_per_episode"] == 4
+  assert "cvar_0.1 3, wang_-0.75 3" in result.stdout  # the best speed of each objective, after each rule
 
 
 def test_point_mass_cliff_slip_probability_and_reward_by_hand():
