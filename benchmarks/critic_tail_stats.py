@@ -173,3 +173,40 @@ def markdown(rows) -> str:
   return "\n".join(lines) + ("\n\n(start states of the evaluation episodes; Monte-Carlo: the discounted returns "
                              "with the critic's value past the time limit added; `<=`: the report has only the mean "
                              "over states of each state's CVaR, an upper bound of the pooled one)\n")
+
+
+def tail_by_bin(x: np.ndarray, mean: np.ndarray, risk: np.ndarray, edges) -> list:
+  """The critic's mean and risk measure at visited states, grouped by a recorded quantity ``x`` (e.g. the runner's
+  speed): x, mean, risk [N]; ``edges`` ascending [E] -> one row per bin [edges[i], edges[i + 1]) that has states:
+  ``low``, ``high``, ``states``, ``mean``, ``risk`` and ``gap`` (mean - risk), each averaged over the bin's states."""
+  x, mean, risk = (np.asarray(v, np.float64) for v in (x, mean, risk))
+  rows = []
+  for low, high in zip(edges[:-1], edges[1:]):
+    inside = (x >= low) & (x < high)
+    if inside.any():
+      m, r = float(mean[inside].mean()), float(risk[inside].mean())
+      rows.append({"low": float(low), "high": float(high), "states": int(inside.sum()), "mean": m, "risk": r,
+                   "gap": m - r})
+  return rows
+
+
+def visited_with_speed(env, policy, params, episodes, repeat):
+  """A policy's states on a runner task: observations [N, O], actions [N, A] and the forward speed [N] after each
+  agent step's last frame (the cheetah's ``speed()``, the walker's ``horizontal_velocity()``), over ``episodes``
+  episodes; ``policy(params, key, o) -> a``."""
+  import jax
+  observations, actions, speeds = [], [], []
+  key = jax.random.PRNGKey(0)
+  for _ in range(episodes):
+    timestep = env.reset()
+    while not timestep.last():
+      action = np.asarray(policy(params, key, timestep.observation))
+      observations.append(np.asarray(timestep.observation))
+      actions.append(action)
+      for _ in range(repeat):
+        timestep = env.step(action)
+        if timestep.last():
+          break
+      physics = env.physics
+      speeds.append(float(physics.speed() if hasattr(physics, "speed") else physics.horizontal_velocity()))
+  return np.stack(observations), np.stack(actions), np.array(speeds)

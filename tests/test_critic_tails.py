@@ -1,7 +1,9 @@
-"""benchmarks/critic_tail_stats.py (behind critic_tails.py): start-state CVaR-0.1 against Monte-Carlo, by hand."""
+"""benchmarks/critic_tail_stats.py (behind critic_tails.py and critic_tail_by_speed.py): start-state CVaR-0.1 against
+Monte-Carlo, and the critic's tail by speed, by hand."""
 import json
 import os
 
+import numpy as np
 import pytest
 
 import benchmark_modules
@@ -45,3 +47,24 @@ def test_bad_folders_are_named(tmp_path):
   with pytest.raises(ValueError, match="nothing_here"):
     tails.expand([str(tmp_path / "nothing_here*")])
   assert tails.expand([str(tmp_path / "b*"), str(tmp_path / "broken")]) == [str(tmp_path / "broken")]
+
+
+def test_tail_by_bin_by_hand():
+  # speeds 1, 2.5, 3, 5 in bins [0, 2), [2, 4), [4, 6): the first holds state 0, the second states 1-2, the third 3.
+  rows = tails.tail_by_bin(np.array([1.0, 2.5, 3.0, 5.0]), np.array([10.0, 20.0, 22.0, 30.0]),
+                           np.array([9.0, 15.0, 19.0, -10.0]), [0.0, 2.0, 4.0, 6.0, 8.0])
+  assert [(r["low"], r["states"]) for r in rows] == [(0.0, 1), (2.0, 2), (4.0, 1)]  # the empty [6, 8) is left out
+  # [2, 4): mean (20 + 22) / 2 = 21, risk (15 + 19) / 2 = 17, gap 4; [4, 6): 30 - (-10) = 40.
+  assert rows[1]["mean"] == pytest.approx(21.0) and rows[1]["risk"] == pytest.approx(17.0)
+  assert rows[1]["gap"] == pytest.approx(4.0) and rows[2]["gap"] == pytest.approx(40.0)
+
+
+def test_visited_with_speed_records_every_agent_step():
+  from sdpg_control import envs
+  env = envs.make_environment("cheetah_run", seed=0)
+  calls = []
+  policy = lambda params, key, o: (calls.append(o), np.zeros(6, np.float32))[1]   # a limp cheetah
+  o, a, speed = tails.visited_with_speed(env, policy, None, episodes=1, repeat=2)
+  # 1000 frames at action repeat 2: 500 agent steps, one observation, action and speed each.
+  assert o.shape[0] == a.shape[0] == speed.shape[0] == len(calls) == 500
+  assert np.all(a == 0) and np.all(np.abs(speed) < 1.0)   # unpowered, it barely moves
