@@ -23,11 +23,15 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-from tail_chain_stats import Chain, chain_at, cvar, n_step_batch, true_returns  # noqa: E402
+from tail_chain_stats import Chain, chain_at, cvar, n_step_batch, parse_chain, true_returns  # noqa: E402
 
 FLAGS = flags.FLAGS
 flags.DEFINE_list("agents", ["d4pg", "sdpg"], "Agents (recipe presets).")
 flags.DEFINE_list("holds", ["0.15"], "Hold positions x on the steep cliff.")
+flags.DEFINE_list("chains", [], "Other one-state chains, reward:p:penalty per frame (e.g. 0.415:0.0017:-80, a runner "
+                  "holding 4.15 m/s on cheetah_run_graded); given, they replace --holds.")
+flags.DEFINE_string("sdpg_config", "", "SDPG config overrides on the recipe (launch/run.py --config form).")
+flags.DEFINE_string("d4pg_config", "", "D4PG config overrides on the recipe.")
 flags.DEFINE_integer("updates", 20000, "Critic updates per agent and hold.")
 flags.DEFINE_integer("every", 2000, "Updates between readings.")
 flags.DEFINE_integer("actions", 64, "Random actions the critic is read at (pooled).")
@@ -40,6 +44,13 @@ flags.DEFINE_string("out", "", "JSON output (a .md table beside it).")
 ALPHA = 0.1
 
 
+def agent_config(agent: str):
+  """The recipe's config of ``agent`` with ``--sdpg_config`` / ``--d4pg_config`` applied."""
+  import agents
+  from sdpg_control.experiments.config import override_config
+  return override_config(agents.PRESETS[agent]["control"], FLAGS.sdpg_config if agent == "sdpg" else FLAGS.d4pg_config)
+
+
 def run(agent: str, chain: Chain, hold: float, rng) -> list:
   import jax
   import agents
@@ -47,9 +58,10 @@ def run(agent: str, chain: Chain, hold: float, rng) -> list:
   from sdpg_control import evaluation, types
   from sdpg_control.testing.agents import fake_spec
 
-  config = agents.PRESETS[agent]["control"]
+  config = agent_config(agent)
   spec = fake_spec(obs_dim=4, act_dim=2)                          # the point mass's observation and action sizes
-  o_star = np.array([hold, 0.0, 0.0, 0.0], np.float32)            # position, velocity: held still at x
+  x = hold if isinstance(hold, float) else 0.0                      # a --chains chain: any one observation
+  o_star = np.array([x, 0.0, 0.0, 0.0], np.float32)               # position, velocity: held still at x
   batch = config.batch_size
 
   def sample():
@@ -78,7 +90,7 @@ def run(agent: str, chain: Chain, hold: float, rng) -> list:
 
 
 def markdown(results: list) -> str:
-  lines = ["| agent | hold x | slip p per frame | truth: mean / CVaR-0.1 | critic at the end: mean / CVaR-0.1 | "
+  lines = ["| agent | hold x or chain | slip p per frame | truth: mean / CVaR-0.1 | critic at the end: mean / CVaR-0.1 | "
            "CVaR-0.1 error | readings (updates: CVaR-0.1) |", "|---|---|---|---|---|---|---|"]
   for r in results:
     last = r["readings"][-1]
@@ -96,14 +108,17 @@ def main(argv):
   frames = FLAGS.action_repeat or PRESETS["control"]["action_repeat"]
   results = []
   truths = {}  # one Monte-Carlo truth per chain, shared by the agents that share its discount
-  for hold in (float(x) for x in FLAGS.holds):
+  points = FLAGS.chains or [float(x) for x in FLAGS.holds]
+  for hold in points:
     for agent in FLAGS.agents:
-      chain = chain_at(hold, frames=frames, gamma=agents.PRESETS[agent]["control"].discount)
+      gamma = agent_config(agent).discount
+      chain = parse_chain(hold, frames, gamma) if FLAGS.chains else chain_at(hold, frames=frames, gamma=gamma)
       if chain not in truths:
         truths[chain] = true_returns(chain, np.random.default_rng(FLAGS.seed + 1), FLAGS.episodes, horizon=1500)
       truth = truths[chain]
       readings = run(agent, chain, hold, np.random.default_rng(FLAGS.seed))
-      results.append({"agent": agent, "hold": hold, "action_repeat": frames, "p": chain.p, "reward": chain.reward,
+      overrides = FLAGS.sdpg_config if agent == "sdpg" else FLAGS.d4pg_config
+      results.append({"agent": agent + (f" ({overrides})" if overrides else ""), "hold": hold, "action_repeat": frames, "p": chain.p, "reward": chain.reward,
                       "true_mean": float(truth.mean()), "true_mean_formula": chain.mean(),
                       "true_cvar_0.1": cvar(truth, ALPHA), "readings": readings})
   text = markdown(results)

@@ -58,6 +58,18 @@ def chain_at(x: float, frames: int, gamma: float) -> Chain:
   return Chain(reward=reward, penalty=-30.0, p=p, frames=frames, gamma=gamma)
 
 
+def parse_chain(text: str, frames: int, gamma: float) -> Chain:
+  """``"reward:p:penalty"`` (per frame, e.g. ``0.415:0.0017:-80``: a runner holding 4.15 m/s on
+  ``cheetah_run_graded``) as a Chain; ValueError naming the text and the form otherwise."""
+  try:
+    reward, p, penalty = (float(x) for x in text.split(":"))
+  except ValueError:
+    raise ValueError(f"chain {text!r} is not reward:p:penalty (three numbers, e.g. 0.415:0.0017:-80)") from None
+  if not 0.0 <= p <= 1.0:
+    raise ValueError(f"chain {text!r}: p = {p:g} is not a probability in [0, 1]")
+  return Chain(reward=reward, penalty=penalty, p=p, frames=frames, gamma=gamma)
+
+
 def n_step_reward_law(chain: Chain, n: int):
   """The exact law of the n-step discounted reward ``sum_k gamma^k r_k``: (values [V], probabilities [V]).
 

@@ -98,3 +98,14 @@ def test_measure_key():
   assert chain_stats.measure_key("cvar0.1") == "cvar_0.1"     # the column the fixed-point rows have always had
   assert chain_stats.measure_key("wang-0.75") == "wang_-0.75"
   assert chain_stats.measure_key("neutral") == "neutral"
+
+
+def test_parse_chain_by_hand():
+  chain = chain_stats.parse_chain("0.415:0.0017:-80", frames=1, gamma=0.99)
+  assert (chain.reward, chain.p, chain.penalty, chain.frames, chain.gamma) == (0.415, 0.0017, -80.0, 1, 0.99)
+  # mean = (0.415 * 0.9983 + (-80) * 0.0017) / (1 - 0.99) = (0.4142945 - 0.136) / 0.01 = 27.82945
+  assert chain.mean() == pytest.approx(27.82945)
+  with pytest.raises(ValueError, match=r"chain '0.4:-80' is not reward:p:penalty"):
+    chain_stats.parse_chain("0.4:-80", frames=1, gamma=0.99)
+  with pytest.raises(ValueError, match="p = 2 is not a probability"):
+    chain_stats.parse_chain("0.4:2:-80", frames=1, gamma=0.99)
