@@ -1,5 +1,6 @@
-"""Pure functions behind benchmarks/categorical_tail.py and benchmarks/critic_tails.py (no flags, so tests import
-them): the CVaR artefact of a categorical support, and a run's critic tail against Monte-Carlo."""
+"""Pure functions behind benchmarks/categorical_tail.py, critic_tails.py and critic_tail_by_speed.py (no flags, so
+tests import them): the CVaR artefact of a categorical support, a run's critic tail against Monte-Carlo, and a
+runner critic's tail by speed."""
 import functools
 import glob
 import json
@@ -9,6 +10,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import rlax
+
+from penalty_rules import forward_speed  # benchmarks/ is on sys.path: a script's, or benchmark_modules.load's
 
 
 def parse_support(text: str) -> np.ndarray:
@@ -192,7 +195,7 @@ def tail_by_bin(x: np.ndarray, mean: np.ndarray, risk: np.ndarray, edges) -> lis
 
 def visited_with_speed(env, policy, params, episodes, repeat):
   """A policy's states on a runner task: observations [N, O], actions [N, A] and the forward speed [N] after each
-  agent step's last frame (the cheetah's ``speed()``, the walker's ``horizontal_velocity()``), over ``episodes``
+  agent step's last frame (``penalty_rules.forward_speed``), over ``episodes``
   episodes; ``policy(params, key, o) -> a``."""
   import jax
   observations, actions, speeds = [], [], []
@@ -207,6 +210,5 @@ def visited_with_speed(env, policy, params, episodes, repeat):
         timestep = env.step(action)
         if timestep.last():
           break
-      physics = env.physics
-      speeds.append(float(physics.speed() if hasattr(physics, "speed") else physics.horizontal_velocity()))
+      speeds.append(forward_speed(env.physics))
   return np.stack(observations), np.stack(actions), np.array(speeds)

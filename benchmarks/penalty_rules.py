@@ -28,6 +28,11 @@ class Rule(NamedTuple):
     return speed_hit_probability(speed, self.v_max, self.p, self.v_full)
 
 
+def forward_speed(physics) -> float:
+  """The speed the risky rules test: the cheetah's ``speed()``, the walker's ``horizontal_velocity()``."""
+  return float(physics.speed() if hasattr(physics, "speed") else physics.horizontal_velocity())
+
+
 def parse_rule(text: str) -> Rule:
   """``"v_max:p:c"`` (the step rule, e.g. ``2:0.05:-5``) or ``"v_max..v_full:p:c"`` (the graded rule, e.g.
   ``2..6:0.01:-60``) as a Rule; ValueError naming the text and the form otherwise."""

@@ -19,6 +19,9 @@ import sys
 from absl import app, flags
 import numpy as np
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import penalty_rules  # noqa: E402
+
 FLAGS = flags.FLAGS
 flags.DEFINE_string("workdir", None, "A run folder of launch/run.py (its latest checkpoint is the runner).")
 flags.DEFINE_string("task", "cheetah_run", "The plain task the runner runs (same spec as the run's).")
@@ -33,11 +36,6 @@ flags.DEFINE_integer("seed", 12345, "Seed of the start states and the penalty dr
 flags.DEFINE_string("out", "", "Write the traces' summary and the table as JSON here (and a .md beside it).")
 
 
-def forward_speed(physics) -> float:
-  """The speed the risky rules test: the cheetah's ``speed()``, the walker's ``horizontal_velocity()``."""
-  return float(physics.speed() if hasattr(physics, "speed") else physics.horizontal_velocity())
-
-
 def record(env, policy, params, throttle, episodes, repeat):
   """Forward speed and reward of every control step: two [episodes, T] arrays."""
   import jax
@@ -49,7 +47,7 @@ def record(env, policy, params, throttle, episodes, repeat):
       action = throttle * np.asarray(policy(params, key, timestep.observation))
       for _ in range(repeat):
         timestep = env.step(action)
-        s.append(forward_speed(env.physics))
+        s.append(penalty_rules.forward_speed(env.physics))
         r.append(float(timestep.reward))
         if timestep.last():
           break
@@ -64,8 +62,6 @@ def main(argv):
   import risk
   from agents import runs
   from sdpg_control import envs, specs
-  sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-  import penalty_rules
 
   try:
     rules = [penalty_rules.parse_rule(text) for text in FLAGS.rules]

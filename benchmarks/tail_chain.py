@@ -44,11 +44,16 @@ flags.DEFINE_string("out", "", "JSON output (a .md table beside it).")
 ALPHA = 0.1
 
 
+def overrides_of(agent: str) -> str:
+  """``--sdpg_config`` or ``--d4pg_config``: the overrides given for ``agent``."""
+  return FLAGS.sdpg_config if agent == "sdpg" else FLAGS.d4pg_config
+
+
 def agent_config(agent: str):
-  """The recipe's config of ``agent`` with ``--sdpg_config`` / ``--d4pg_config`` applied."""
+  """The recipe's config of ``agent`` with its overrides applied."""
   import agents
   from sdpg_control.experiments.config import override_config
-  return override_config(agents.PRESETS[agent]["control"], FLAGS.sdpg_config if agent == "sdpg" else FLAGS.d4pg_config)
+  return override_config(agents.PRESETS[agent]["control"], overrides_of(agent))
 
 
 def run(agent: str, chain: Chain, hold: float, rng) -> list:
@@ -117,8 +122,9 @@ def main(argv):
         truths[chain] = true_returns(chain, np.random.default_rng(FLAGS.seed + 1), FLAGS.episodes, horizon=1500)
       truth = truths[chain]
       readings = run(agent, chain, hold, np.random.default_rng(FLAGS.seed))
-      overrides = FLAGS.sdpg_config if agent == "sdpg" else FLAGS.d4pg_config
-      results.append({"agent": agent + (f" ({overrides})" if overrides else ""), "hold": hold, "action_repeat": frames, "p": chain.p, "reward": chain.reward,
+      overrides = overrides_of(agent)
+      results.append({"agent": agent + (f" ({overrides})" if overrides else ""), "hold": hold, "action_repeat": frames,
+                      "p": chain.p, "reward": chain.reward,
                       "true_mean": float(truth.mean()), "true_mean_formula": chain.mean(),
                       "true_cvar_0.1": cvar(truth, ALPHA), "readings": readings})
   text = markdown(results)
