@@ -1,6 +1,6 @@
 """Pure functions behind benchmarks/categorical_tail.py, critic_tails.py and critic_tail_by_speed.py (no flags, so
-tests import them): the CVaR artefact of a categorical support, a run's critic tail against Monte-Carlo, and a
-runner critic's tail by speed."""
+tests import them): the CVaR artefact of a categorical support, a run's critic tail against Monte-Carlo, a
+runner critic's tail by speed, and how far a sample critic's generator bends its noise."""
 import functools
 import glob
 import json
@@ -212,3 +212,24 @@ def visited_with_speed(env, policy, params, episodes, repeat):
           break
       speeds.append(forward_speed(env.physics))
   return np.stack(observations), np.stack(actions), np.array(speeds)
+
+
+def noise_grid(levels: int, dim: int, seed: int = 0) -> np.ndarray:
+  """Generator noise to read a sample critic's whole distribution with: [levels, dim]. For scalar noise the standard
+  normal's quantiles at the midpoints (2i - 1) / (2 levels), i = 1..levels (so the sorted samples are the
+  generator's quantile function on a regular grid); for dim > 1, ``levels`` standard-normal draws."""
+  if dim == 1:
+    taus = (np.arange(levels) + 0.5) / levels
+    return np.asarray(jax.scipy.special.ndtri(jnp.asarray(taus, jnp.float32)), np.float64)[:, None]
+  return np.random.default_rng(seed).standard_normal((levels, dim))
+
+
+def affine_share(q: np.ndarray, z: np.ndarray) -> float:
+  """The share of a generator's sample variance an affine map of its noise explains: q [N, d], z [N] -> R^2 of the
+  least-squares fit z ~ c + q w. 1: the generator only shifts and scales its noise (for q ~ N(0, I) its return
+  distribution is a normal, symmetric, with no heavier lower tail); lower: it bends the noise."""
+  q, z = np.asarray(q, np.float64), np.asarray(z, np.float64)
+  x = np.concatenate([np.ones((len(z), 1)), q.reshape(len(z), -1)], axis=1)
+  coef, *_ = np.linalg.lstsq(x, z, rcond=None)
+  variance = z.var()
+  return float(1.0 - (z - x @ coef).var() / variance) if variance > 0 else 1.0

@@ -1,5 +1,5 @@
 """benchmarks/critic_tail_stats.py (behind critic_tails.py and critic_tail_by_speed.py): start-state CVaR-0.1 against
-Monte-Carlo, and the critic's tail by speed, by hand."""
+Monte-Carlo, the critic's tail by speed and the generator's bend, by hand."""
 import json
 import os
 
@@ -68,3 +68,22 @@ def test_visited_with_speed_records_every_agent_step():
   # 1000 frames at action repeat 2: 500 agent steps, one observation, action and speed each.
   assert o.shape[0] == a.shape[0] == speed.shape[0] == len(calls) == 500
   assert np.all(a == 0) and np.all(np.abs(speed) < 1.0)   # unpowered, it barely moves
+
+
+def test_affine_share_by_hand():
+  # z = 2 q + 5 is an affine map of the noise: R^2 = 1.
+  q = np.array([[-1.0], [0.0], [1.0]])
+  assert tails.affine_share(q, 2.0 * q[:, 0] + 5.0) == pytest.approx(1.0)
+  # z = (0, 0, 3): mean 1; slope cov(q, z) / var(q) = ((-1)(-1) + 0 + (1)(2)) / 3 / (2 / 3) = 1.5; the fit
+  # 1 + 1.5 q = (-0.5, 1, 2.5) leaves (0.5, -1, 0.5), variance 1.5 / 3 = 0.5, against var(z) = (1 + 1 + 4) / 3 = 2:
+  # R^2 = 1 - 0.5 / 2 = 0.75.
+  assert tails.affine_share(q, np.array([0.0, 0.0, 3.0])) == pytest.approx(0.75)
+  assert tails.affine_share(q, np.zeros(3)) == 1.0   # a point mass: nothing left to bend
+
+
+def test_noise_grid_scalar_is_the_normal_quantiles():
+  # Levels 4: midpoints 1/8, 3/8, 5/8, 7/8; Phi^-1(7/8) = 1.1503, Phi^-1(5/8) = 0.3186 (normal table).
+  q = tails.noise_grid(4, 1)
+  assert q.shape == (4, 1)
+  np.testing.assert_allclose(q[:, 0], [-1.1503, -0.3186, 0.3186, 1.1503], atol=1e-4)
+  assert tails.noise_grid(5, 3).shape == (5, 3)

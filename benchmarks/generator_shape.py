@@ -1,0 +1,111 @@
+"""Does an SDPG critic's generator bend its noise into a tail, or only shift and scale it?
+
+  python benchmarks/generator_shape.py \
+      --workdirs=runs/risk_tradeoff_ar1_both/point_mass_cliff_steep_sdpg_cvar0.1_seed0 --states=8 \
+      --out=benchmarks/results/generator_shape.json
+
+For each SDPG run folder (its latest checkpoint) the evaluation policy runs one episode of the run's own task;
+at ``--states`` agent steps spread evenly over it, each generator's samples at (o, pi(o)) are read on a fine noise
+grid (``critic_tail_stats.noise_grid``: for scalar noise the normal's quantiles at ``--levels`` midpoints, so the
+sorted samples are the generator's quantile function) and ``critic_tail_stats.affine_share`` gives the share of their
+variance an affine map of the noise explains. A generator at 1 is a normal critic: its samples are the noise
+shifted and scaled, symmetric about the mean, and its CVaR-0.1 is the mean minus 1.75 standard deviations
+(phi(1.2816) / 0.1 = 0.17550 / 0.1 = 1.755), whatever the task's tail. Risky tasks' return distributions are
+skewed (most episodes miss the penalty), so a critic that has learned one bends its noise.
+"""
+import json
+import os
+import sys
+
+from absl import app, flags
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from critic_tail_stats import affine_share, noise_grid  # noqa: E402
+
+FLAGS = flags.FLAGS
+flags.DEFINE_list("workdirs", [], "SDPG run folders.")
+flags.DEFINE_integer("states", 8, "Agent steps read per run, spread evenly over one evaluation episode.", lower_bound=1)
+flags.DEFINE_integer("levels", 2001, "Noise grid size.", lower_bound=10)
+flags.DEFINE_integer("seed", 0, "Seed of the start state (and of the noise draws when the noise has dim > 1).")
+flags.DEFINE_string("out", "", "Write the rows as JSON here (and a .md beside it).")
+
+ALPHA = 0.1
+
+
+def episode_states(env, policy, params, repeat):
+  """One episode of ``policy(params, key, o) -> a``: observations [T, O] and actions [T, A] of its agent steps."""
+  import jax
+  key, observations, actions = jax.random.PRNGKey(0), [], []
+  timestep = env.reset()
+  while not timestep.last():
+    action = np.asarray(policy(params, key, timestep.observation))
+    observations.append(np.asarray(timestep.observation))
+    actions.append(action)
+    for _ in range(repeat):
+      timestep = env.step(action)
+      if timestep.last():
+        break
+  return np.stack(observations), np.stack(actions)
+
+
+def state_row(step, q, z, num_critics):
+  """One state's numbers per generator: z [K levels] (generator k's samples in columns k levels ..)."""
+  levels, rows = len(q), []
+  for k in range(num_critics):
+    z_k = np.asarray(z[k * levels:(k + 1) * levels], np.float64)
+    s = np.sort(z_k)
+    rows.append({"step": int(step), "generator": k, "affine_share": affine_share(q, z_k), "mean": float(s.mean()),
+                 "std": float(s.std()), "q_0.01": float(np.quantile(s, 0.01)), "q_0.5": float(np.quantile(s, 0.5)),
+                 "cvar_0.1": float(s[:max(1, int(round(ALPHA * levels)))].mean())})
+  return rows
+
+
+def main(argv):
+  del argv
+  import jax
+  from agents import runs
+  from sdpg_control import envs, specs
+  from sdpg_control.experiments import sweep
+
+  results, lines = [], ["| run | checkpoint | states x generators | affine share: median (min-max) | std: median | "
+                        "mean - CVaR-0.1: median |", "|---|---|---|---|---|---|"]
+  for workdir in FLAGS.workdirs:
+    try:
+      saved, _, builder = runs.read(workdir or "")
+      if builder.name != "sdpg":
+        raise ValueError(f"{workdir!r} is a {builder.name} run; this script reads SDPG runs (a generator critic)")
+      experiment = saved["experiment"]
+      env = envs.make_environment(experiment["task"], FLAGS.seed)
+      spec = specs.make_environment_spec(env)
+      learner, checkpoint = runs.restore(workdir, builder, spec, runs.measure(saved))
+    except (ValueError, runs.RunFolderError) as e:
+      print(f"error: {e}", file=sys.stderr)
+      sys.exit(2)
+    policy = jax.jit(builder.make_policy(spec, evaluation=True))
+    params, critic_params = learner.get_variables(["policy", "critic"])
+    o, a = episode_states(env, policy, params, experiment["action_repeat"])
+    networks = builder.networks(spec)
+    q = noise_grid(FLAGS.levels, networks.noise_dim, FLAGS.seed).astype(np.float32)
+    critic = jax.jit(networks.critic_apply)
+    rows = []
+    for step in np.linspace(0, len(o) - 1, FLAGS.states).astype(int):
+      z = np.asarray(critic(critic_params, o[step:step + 1], a[step:step + 1], q[None]))[0]
+      rows += state_row(step, q, z, builder.config.num_critics)
+    share = np.array([r["affine_share"] for r in rows])
+    gap = np.array([r["mean"] - r["cvar_0.1"] for r in rows])
+    name = os.path.basename(os.path.normpath(workdir))
+    results.append({"run": name, "checkpoint": checkpoint, "task": experiment["task"], "rows": rows,
+                    "affine_share_median": float(np.median(share)), "gap_median": float(np.median(gap))})
+    lines.append(f"| {name} | {os.path.basename(checkpoint)} | {len(rows)} | {np.median(share):.3f} ({share.min():.3f}-{share.max():.3f}) "
+                 f"| {np.median([r['std'] for r in rows]):.2f} | {np.median(gap):.2f} |")
+    print(lines[-1], flush=True)
+  if FLAGS.out:
+    os.makedirs(os.path.dirname(FLAGS.out) or ".", exist_ok=True)
+    sweep.atomic_write(FLAGS.out, json.dumps({"command": "python " + " ".join(sys.argv), "levels": FLAGS.levels,
+                                              "seed": FLAGS.seed, "runs": results}, indent=2))
+    sweep.atomic_write(os.path.splitext(FLAGS.out)[0] + ".md", "\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+  app.run(main)
