@@ -12,6 +12,8 @@ environment and no actor in the loop (the actor's updates change only its own pa
 here does not depend on the action). Every ``--every`` updates the critic's distribution at that observation is read
 at ``--actions`` random actions and pooled: its mean and CVaR-0.1 against the truth's. A critic whose CVaR-0.1
 stays above the truth's once its mean has converged cannot represent or propagate the tail, whatever the actor does.
+With ``--bootstrap=false`` every discount is 0: the critic regresses on the n-step reward alone, a fixed target whose
+law is exact (``tail_chain_stats.n_step_reward_law``), which separates fitting a tail from propagating it.
 """
 import json
 import os
@@ -23,7 +25,8 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-from tail_chain_stats import Chain, chain_at, cvar, n_step_batch, parse_chain, true_returns  # noqa: E402
+from tail_chain_stats import (Chain, chain_at, cvar, law_cvar, n_step_batch, n_step_reward_law, parse_chain,  # noqa: E402
+                              true_returns)
 
 FLAGS = flags.FLAGS
 flags.DEFINE_list("agents", ["d4pg", "sdpg"], "Agents (recipe presets).")
@@ -32,6 +35,8 @@ flags.DEFINE_list("chains", [], "Other one-state chains, reward:p:penalty per fr
                   "holding 4.15 m/s on cheetah_run_graded); given, they replace --holds.")
 flags.DEFINE_string("sdpg_config", "", "SDPG config overrides on the recipe (launch/run.py --config form).")
 flags.DEFINE_string("d4pg_config", "", "D4PG config overrides on the recipe.")
+flags.DEFINE_bool("bootstrap", True, "False: every transition's discount is 0, so the critic regresses on the n-step "
+                  "reward alone, a fixed target whose law is known exactly (the generator's fit without bootstrapping).")
 flags.DEFINE_integer("updates", 20000, "Critic updates per agent and hold.")
 flags.DEFINE_integer("every", 2000, "Updates between readings.")
 flags.DEFINE_integer("actions", 64, "Random actions the critic is read at (pooled).")
@@ -71,6 +76,7 @@ def run(agent: str, chain: Chain, hold: float, rng) -> list:
 
   def sample():
     r, d = n_step_batch(chain, rng, batch, config.n_step)
+    d = d if FLAGS.bootstrap else np.zeros_like(d)
     o = np.repeat(o_star[None], batch, axis=0)
     a = rng.uniform(-1, 1, size=(batch, 2)).astype(np.float32)
     return jax.device_put(types.Transition(observation=o, action=a, reward=r, discount=d, next_observation=o))
@@ -118,15 +124,20 @@ def main(argv):
     for agent in FLAGS.agents:
       gamma = agent_config(agent).discount
       chain = parse_chain(hold, frames, gamma) if FLAGS.chains else chain_at(hold, frames=frames, gamma=gamma)
-      if chain not in truths:
-        truths[chain] = true_returns(chain, np.random.default_rng(FLAGS.seed + 1), FLAGS.episodes, horizon=1500)
-      truth = truths[chain]
+      n_step = agent_config(agent).n_step
+      if FLAGS.bootstrap:
+        if chain not in truths:
+          truths[chain] = true_returns(chain, np.random.default_rng(FLAGS.seed + 1), FLAGS.episodes, horizon=1500)
+        truth = {"true_mean": float(truths[chain].mean()), "true_mean_formula": chain.mean(),
+                 "true_cvar_0.1": cvar(truths[chain], ALPHA)}
+      else:  # the target is the n-step reward itself: its exact law
+        values, probs = n_step_reward_law(chain, n_step)
+        truth = {"true_mean": float(values @ probs), "true_cvar_0.1": law_cvar(values, probs, ALPHA)}
       readings = run(agent, chain, hold, np.random.default_rng(FLAGS.seed))
       overrides = overrides_of(agent)
       results.append({"agent": agent + (f" ({overrides})" if overrides else ""), "hold": hold, "action_repeat": frames,
-                      "p": chain.p, "reward": chain.reward,
-                      "true_mean": float(truth.mean()), "true_mean_formula": chain.mean(),
-                      "true_cvar_0.1": cvar(truth, ALPHA), "readings": readings})
+                      "p": chain.p, "reward": chain.reward, "bootstrap": FLAGS.bootstrap, **truth,
+                      "readings": readings})
   text = markdown(results)
   print(text)
   if FLAGS.out:

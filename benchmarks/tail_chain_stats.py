@@ -86,6 +86,14 @@ def n_step_reward_law(chain: Chain, n: int):
   return values[order], probs[order]
 
 
+
+def law_cvar(values, probs, alpha: float) -> float:
+  """CVaR-alpha of a discrete law, values [V] ascending with probabilities [V]: the mean of its lowest alpha mass
+  (the atom that crosses alpha counted in part)."""
+  values, probs = np.asarray(values, np.float64), np.asarray(probs, np.float64)
+  taken = np.clip(alpha - (np.cumsum(probs) - probs), 0.0, probs)   # mass of each atom inside the lowest alpha
+  return float(taken @ values / alpha)
+
 def huber_quantiles(x, w, taus, kappa: float) -> np.ndarray:
   """For each level of ``taus`` [T]: argmin_theta sum_v w_v |tau - 1{x_v < theta}| L_kappa(x_v - theta), the
   tau-quantile of (x, w) for kappa = 0 and its Huber-quantile for kappa > 0 (the minimiser of the quantile Huber loss

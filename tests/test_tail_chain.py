@@ -109,3 +109,14 @@ def test_parse_chain_by_hand():
     chain_stats.parse_chain("0.4:-80", frames=1, gamma=0.99)
   with pytest.raises(ValueError, match="p = 2 is not a probability"):
     chain_stats.parse_chain("0.4:2:-80", frames=1, gamma=0.99)
+
+
+def test_law_cvar_by_hand():
+  # The law of test_n_step_reward_law_by_hand: values -13.5, -8.5, -3.5, 1.5 with probabilities 0.01, 0.09, 0.09, 0.81.
+  values, probs = [-13.5, -8.5, -3.5, 1.5], [0.01, 0.09, 0.09, 0.81]
+  # alpha 0.1: (0.01 (-13.5) + 0.09 (-8.5)) / 0.1 = (-0.135 - 0.765) / 0.1 = -9.0.
+  assert chain_stats.law_cvar(values, probs, 0.1) == pytest.approx(-9.0)
+  # alpha 0.15: the third atom counts 0.05: (-0.9 + 0.05 (-3.5)) / 0.15 = -1.075 / 0.15 = -7.1667.
+  assert chain_stats.law_cvar(values, probs, 0.15) == pytest.approx(-1.075 / 0.15)
+  # alpha 0.005, inside the lowest atom: its value.
+  assert chain_stats.law_cvar(values, probs, 0.005) == pytest.approx(-13.5)
