@@ -106,7 +106,8 @@ def markdown(results: list) -> str:
   for r in results:
     last = r["readings"][-1]
     trail = ", ".join(f"{x['updates'] // 1000}k: {x['cvar_0.1']:.1f}" for x in r["readings"])
-    lines.append(f"| {r['agent']} | {r['hold']} | {r['p']:.5f} | {r['true_mean']:.2f} / {r['true_cvar_0.1']:.2f} | "
+    agent = r["agent"] + ("" if r.get("bootstrap", True) else ", no bootstrap: the n-step reward's law")
+    lines.append(f"| {agent} | {r['hold']} | {r['p']:.5f} | {r['true_mean']:.2f} / {r['true_cvar_0.1']:.2f} | "
                  f"{last['mean']:.2f} / {last['cvar_0.1']:.2f} | {last['cvar_0.1'] - r['true_cvar_0.1']:+.2f} | "
                  f"{trail} |")
   return "\n".join(lines) + "\n"
