@@ -21,7 +21,7 @@ from absl import app, flags
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from critic_tail_stats import tail_by_bin, visited_with_speed  # noqa: E402
+from critic_tail_stats import load_run, tail_by_bin, visited_with_speed  # noqa: E402
 from risky_path_stats import measure_of  # noqa: E402
 
 FLAGS = flags.FLAGS
@@ -39,7 +39,6 @@ def main(argv):
   import jax
   import risk
   from agents import runs
-  from sdpg_control import envs, specs
   from sdpg_control.experiments import sweep
 
   edges = [float(e) for e in FLAGS.edges]
@@ -47,13 +46,7 @@ def main(argv):
   results, lines = [], []
   for workdir in FLAGS.workdirs:
     try:
-      saved, _, builder = runs.read(workdir or "")
-      task = saved["experiment"]["task"]
-      if task not in PLAIN:
-        raise ValueError(f"{workdir!r} was trained on {task!r}; this script reads runs of {', '.join(PLAIN)}")
-      env = envs.make_environment(PLAIN[task], FLAGS.seed)
-      spec = specs.make_environment_spec(env)
-      learner, checkpoint = runs.restore(workdir, builder, spec, runs.measure(saved))
+      saved, builder, env, spec, learner, checkpoint = load_run(workdir, FLAGS.seed, PLAIN)
     except (ValueError, runs.RunFolderError) as e:
       print(f"error: {e}", file=sys.stderr)
       sys.exit(2)

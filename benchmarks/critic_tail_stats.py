@@ -193,12 +193,12 @@ def tail_by_bin(x: np.ndarray, mean: np.ndarray, risk: np.ndarray, edges) -> lis
   return rows
 
 
-def visited_with_speed(env, policy, params, episodes, repeat):
-  """A policy's states on a runner task: observations [N, O], actions [N, A] and the forward speed [N] after each
-  agent step's last frame (``penalty_rules.forward_speed``), over ``episodes``
-  episodes; ``policy(params, key, o) -> a``."""
+def visited(env, policy, params, episodes, repeat, read=None):
+  """A policy's states over ``episodes`` episodes: observations [N, O] and actions [N, A] of every agent step and, with
+  ``read(physics) -> float``, its reading [N] after each agent step's last frame (None without);
+  ``policy(params, key, o) -> a``."""
   import jax
-  observations, actions, speeds = [], [], []
+  observations, actions, readings = [], [], []
   key = jax.random.PRNGKey(0)
   for _ in range(episodes):
     timestep = env.reset()
@@ -210,8 +210,31 @@ def visited_with_speed(env, policy, params, episodes, repeat):
         timestep = env.step(action)
         if timestep.last():
           break
-      speeds.append(forward_speed(env.physics))
-  return np.stack(observations), np.stack(actions), np.array(speeds)
+      if read is not None:
+        readings.append(read(env.physics))
+  return np.stack(observations), np.stack(actions), (np.array(readings) if read is not None else None)
+
+
+def visited_with_speed(env, policy, params, episodes, repeat):
+  """:func:`visited` on a runner task, reading the forward speed (``penalty_rules.forward_speed``): o [N, O],
+  a [N, A], speed [N]."""
+  return visited(env, policy, params, episodes, repeat, read=forward_speed)
+
+
+def load_run(workdir: str, seed: int, tasks=None):
+  """A run folder's latest checkpoint, with an environment (seeded ``seed``) of its own task or of ``tasks[its task]``
+  (e.g. the plain task of a risky one): (saved config, builder, env, spec, learner, checkpoint path). ValueError (naming the run, its task and the ones
+  allowed) when ``tasks`` is given and lacks the run's task; ``runs.RunFolderError`` for a bad folder."""
+  from agents import runs
+  from sdpg_control import envs, specs
+  saved, _, builder = runs.read(workdir or "")
+  task = saved["experiment"]["task"]
+  if tasks is not None and task not in tasks:
+    raise ValueError(f"{workdir!r} was trained on {task!r}; this script reads runs of {', '.join(tasks)}")
+  env = envs.make_environment(tasks[task] if tasks is not None else task, seed)
+  spec = specs.make_environment_spec(env)
+  learner, checkpoint = runs.restore(workdir, builder, spec, runs.measure(saved))
+  return saved, builder, env, spec, learner, checkpoint
 
 
 def noise_grid(levels: int, dim: int, seed: int = 0) -> np.ndarray:
@@ -233,3 +256,16 @@ def affine_share(q: np.ndarray, z: np.ndarray) -> float:
   coef, *_ = np.linalg.lstsq(x, z, rcond=None)
   variance = z.var()
   return float(1.0 - (z - x @ coef).var() / variance) if variance > 0 else 1.0
+
+
+def generator_rows(step: int, q: np.ndarray, z: np.ndarray, num_critics: int, alpha: float) -> list:
+  """One state's numbers per generator: q [L, d] the noise grid, z [K L] (generator k's samples in columns k L ..
+  (k + 1) L - 1). Each row: ``step``, ``generator``, ``affine_share``, ``mean``, ``std``, ``q_0.01``, ``q_0.5`` and
+  ``cvar`` (the mean of the lowest round(alpha L) samples)."""
+  levels, rows = len(q), []
+  for k in range(num_critics):
+    z_k = np.sort(np.asarray(z[k * levels:(k + 1) * levels], np.float64))
+    rows.append({"step": int(step), "generator": k, "affine_share": affine_share(q, z[k * levels:(k + 1) * levels]),
+                 "mean": float(z_k.mean()), "std": float(z_k.std()), "q_0.01": float(np.quantile(z_k, 0.01)),
+                 "q_0.5": float(np.quantile(z_k, 0.5)), "cvar": float(z_k[:max(1, int(round(alpha * levels)))].mean())})
+  return rows

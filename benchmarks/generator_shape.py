@@ -21,7 +21,7 @@ from absl import app, flags
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from critic_tail_stats import affine_share, noise_grid  # noqa: E402
+from critic_tail_stats import generator_rows, load_run, noise_grid, visited  # noqa: E402
 
 FLAGS = flags.FLAGS
 flags.DEFINE_list("workdirs", [], "SDPG run folders.")
@@ -33,72 +33,41 @@ flags.DEFINE_string("out", "", "Write the rows as JSON here (and a .md beside it
 ALPHA = 0.1
 
 
-def episode_states(env, policy, params, repeat):
-  """One episode of ``policy(params, key, o) -> a``: observations [T, O] and actions [T, A] of its agent steps."""
-  import jax
-  key, observations, actions = jax.random.PRNGKey(0), [], []
-  timestep = env.reset()
-  while not timestep.last():
-    action = np.asarray(policy(params, key, timestep.observation))
-    observations.append(np.asarray(timestep.observation))
-    actions.append(action)
-    for _ in range(repeat):
-      timestep = env.step(action)
-      if timestep.last():
-        break
-  return np.stack(observations), np.stack(actions)
-
-
-def state_row(step, q, z, num_critics):
-  """One state's numbers per generator: z [K levels] (generator k's samples in columns k levels ..)."""
-  levels, rows = len(q), []
-  for k in range(num_critics):
-    z_k = np.asarray(z[k * levels:(k + 1) * levels], np.float64)
-    s = np.sort(z_k)
-    rows.append({"step": int(step), "generator": k, "affine_share": affine_share(q, z_k), "mean": float(s.mean()),
-                 "std": float(s.std()), "q_0.01": float(np.quantile(s, 0.01)), "q_0.5": float(np.quantile(s, 0.5)),
-                 "cvar_0.1": float(s[:max(1, int(round(ALPHA * levels)))].mean())})
-  return rows
-
-
 def main(argv):
   del argv
   import jax
   from agents import runs
-  from sdpg_control import envs, specs
   from sdpg_control.experiments import sweep
 
   results, lines = [], ["| run | checkpoint | states x generators | affine share: median (min-max) | std: median | "
                         "mean - CVaR-0.1: median |", "|---|---|---|---|---|---|"]
   for workdir in FLAGS.workdirs:
     try:
-      saved, _, builder = runs.read(workdir or "")
+      saved, builder, env, spec, learner, checkpoint = load_run(workdir, FLAGS.seed)
       if builder.name != "sdpg":
         raise ValueError(f"{workdir!r} is a {builder.name} run; this script reads SDPG runs (a generator critic)")
-      experiment = saved["experiment"]
-      env = envs.make_environment(experiment["task"], FLAGS.seed)
-      spec = specs.make_environment_spec(env)
-      learner, checkpoint = runs.restore(workdir, builder, spec, runs.measure(saved))
     except (ValueError, runs.RunFolderError) as e:
       print(f"error: {e}", file=sys.stderr)
       sys.exit(2)
+    experiment = saved["experiment"]
     policy = jax.jit(builder.make_policy(spec, evaluation=True))
     params, critic_params = learner.get_variables(["policy", "critic"])
-    o, a = episode_states(env, policy, params, experiment["action_repeat"])
+    o, a, _ = visited(env, policy, params, 1, experiment["action_repeat"])
     networks = builder.networks(spec)
     q = noise_grid(FLAGS.levels, networks.noise_dim, FLAGS.seed).astype(np.float32)
     critic = jax.jit(networks.critic_apply)
     rows = []
     for step in np.linspace(0, len(o) - 1, FLAGS.states).astype(int):
       z = np.asarray(critic(critic_params, o[step:step + 1], a[step:step + 1], q[None]))[0]
-      rows += state_row(step, q, z, builder.config.num_critics)
+      rows += generator_rows(step, q, z, builder.config.num_critics, ALPHA)
     share = np.array([r["affine_share"] for r in rows])
-    gap = np.array([r["mean"] - r["cvar_0.1"] for r in rows])
+    gap = np.array([r["mean"] - r["cvar"] for r in rows])
     name = os.path.basename(os.path.normpath(workdir))
     results.append({"run": name, "checkpoint": checkpoint, "task": experiment["task"], "rows": rows,
                     "affine_share_median": float(np.median(share)), "gap_median": float(np.median(gap))})
-    lines.append(f"| {name} | {os.path.basename(checkpoint)} | {len(rows)} | {np.median(share):.3f} ({share.min():.3f}-{share.max():.3f}) "
-                 f"| {np.median([r['std'] for r in rows]):.2f} | {np.median(gap):.2f} |")
+    lines.append(f"| {name} | {os.path.basename(checkpoint)} | {len(rows)} | {np.median(share):.3f} "
+                 f"({share.min():.3f}-{share.max():.3f}) | {np.median([r['std'] for r in rows]):.2f} | "
+                 f"{np.median(gap):.2f} |")
     print(lines[-1], flush=True)
   if FLAGS.out:
     os.makedirs(os.path.dirname(FLAGS.out) or ".", exist_ok=True)

@@ -87,3 +87,27 @@ def test_noise_grid_scalar_is_the_normal_quantiles():
   assert q.shape == (4, 1)
   np.testing.assert_allclose(q[:, 0], [-1.1503, -0.3186, 0.3186, 1.1503], atol=1e-4)
   assert tails.noise_grid(5, 3).shape == (5, 3)
+
+
+def test_generator_rows_by_hand():
+  # Two generators on a 4-level grid q = -1.5, -0.5, 0.5, 1.5: generator 0 affine (z = 2 q + 10: 7, 9, 11, 13),
+  # generator 1 bent (0, 10, 10, 10). alpha 0.25: the lowest round(0.25 * 4) = 1 sample.
+  q = np.array([[-1.5], [-0.5], [0.5], [1.5]])
+  z = np.array([7.0, 9.0, 11.0, 13.0, 10.0, 0.0, 10.0, 10.0])   # generator 1's samples unsorted
+  g0, g1 = tails.generator_rows(3, q, z, num_critics=2, alpha=0.25)
+  assert (g0["step"], g0["generator"], g1["generator"]) == (3, 0, 1)
+  assert g0["affine_share"] == pytest.approx(1.0) and g0["mean"] == 10.0 and g0["cvar"] == 7.0
+  # std of (7, 9, 11, 13): sqrt((9 + 1 + 1 + 9) / 4) = sqrt(5).
+  assert g0["std"] == pytest.approx(np.sqrt(5.0))
+  # Generator 1 in noise order (10, 0, 10, 10): mean 7.5; slope cov / var = (-1.5 (2.5) - 0.5 (-7.5) + 0.5 (2.5)
+  # + 1.5 (2.5)) / 4 / 1.25 = 5 / 4 / 1.25 = 1; the fit 7.5 + q = (6, 7, 8, 9) leaves (4, -7, 2, 1), variance
+  # (16 + 49 + 4 + 1) / 4 = 17.5, against var(z) = (6.25 + 56.25 + 6.25 + 6.25) / 4 = 18.75: R^2 = 1 - 17.5 / 18.75.
+  assert g1["affine_share"] == pytest.approx(1.0 - 17.5 / 18.75)
+  assert g1["cvar"] == 0.0 and g1["q_0.5"] == 10.0
+
+
+def test_visited_without_a_reading():
+  from sdpg_control import envs
+  env = envs.make_environment("point_mass_cliff_steep", seed=0)
+  o, a, readings = tails.visited(env, lambda params, key, o: np.zeros(2, np.float32), None, episodes=1, repeat=1)
+  assert readings is None and o.shape[0] == a.shape[0] > 0
