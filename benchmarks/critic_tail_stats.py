@@ -223,8 +223,9 @@ def visited_with_speed(env, policy, params, episodes, repeat):
 
 def load_run(workdir: str, seed: int, tasks=None):
   """A run folder's latest checkpoint, with an environment (seeded ``seed``) of its own task or of ``tasks[its task]``
-  (e.g. the plain task of a risky one): (saved config, builder, env, spec, learner, checkpoint path). ValueError (naming the run, its task and the ones
-  allowed) when ``tasks`` is given and lacks the run's task; ``runs.RunFolderError`` for a bad folder."""
+  (e.g. the plain task of a risky one): (saved config, builder, env, spec, learner, checkpoint path). ValueError
+  (naming the run, its task and the ones allowed) when ``tasks`` is given and lacks the run's task;
+  ``runs.RunFolderError`` for a bad folder."""
   from agents import runs
   from sdpg_control import envs, specs
   saved, _, builder = runs.read(workdir or "")
@@ -264,8 +265,10 @@ def generator_rows(step: int, q: np.ndarray, z: np.ndarray, num_critics: int, al
   ``cvar`` (the mean of the lowest round(alpha L) samples)."""
   levels, rows = len(q), []
   for k in range(num_critics):
-    z_k = np.sort(np.asarray(z[k * levels:(k + 1) * levels], np.float64))
-    rows.append({"step": int(step), "generator": k, "affine_share": affine_share(q, z[k * levels:(k + 1) * levels]),
-                 "mean": float(z_k.mean()), "std": float(z_k.std()), "q_0.01": float(np.quantile(z_k, 0.01)),
-                 "q_0.5": float(np.quantile(z_k, 0.5)), "cvar": float(z_k[:max(1, int(round(alpha * levels)))].mean())})
+    z_k = np.asarray(z[k * levels:(k + 1) * levels], np.float64)    # in noise order: the fit needs it
+    z_sorted = np.sort(z_k)
+    rows.append({"step": int(step), "generator": k, "affine_share": affine_share(q, z_k), "mean": float(z_k.mean()),
+                 "std": float(z_k.std()), "q_0.01": float(np.quantile(z_sorted, 0.01)),
+                 "q_0.5": float(np.quantile(z_sorted, 0.5)),
+                 "cvar": float(z_sorted[:max(1, int(round(alpha * levels)))].mean())})
   return rows

@@ -123,16 +123,16 @@ def main(argv):
   points = FLAGS.chains or [float(x) for x in FLAGS.holds]
   for hold in points:
     for agent in FLAGS.agents:
-      gamma = agent_config(agent).discount
+      config = agent_config(agent)
+      gamma = config.discount
       chain = parse_chain(hold, frames, gamma) if FLAGS.chains else chain_at(hold, frames=frames, gamma=gamma)
-      n_step = agent_config(agent).n_step
       if FLAGS.bootstrap:
         if chain not in truths:
           truths[chain] = true_returns(chain, np.random.default_rng(FLAGS.seed + 1), FLAGS.episodes, horizon=1500)
         truth = {"true_mean": float(truths[chain].mean()), "true_mean_formula": chain.mean(),
                  "true_cvar_0.1": cvar(truths[chain], ALPHA)}
       else:  # the target is the n-step reward itself: its exact law
-        values, probs = n_step_reward_law(chain, n_step)
+        values, probs = n_step_reward_law(chain, config.n_step)
         truth = {"true_mean": float(values @ probs), "true_cvar_0.1": law_cvar(values, probs, ALPHA)}
       readings = run(agent, chain, hold, np.random.default_rng(FLAGS.seed))
       overrides = overrides_of(agent)

@@ -86,13 +86,12 @@ def n_step_reward_law(chain: Chain, n: int):
   return values[order], probs[order]
 
 
-
 def law_cvar(values, probs, alpha: float) -> float:
-  """CVaR-alpha of a discrete law, values [V] ascending with probabilities [V]: the mean of its lowest alpha mass
-  (the atom that crosses alpha counted in part)."""
-  values, probs = np.asarray(values, np.float64), np.asarray(probs, np.float64)
-  taken = np.clip(alpha - (np.cumsum(probs) - probs), 0.0, probs)   # mass of each atom inside the lowest alpha
-  return float(taken @ values / alpha)
+  """CVaR-alpha of a discrete law, values [V] ascending with probabilities [V] (the atom that crosses alpha counted in
+  part): the risk package's categorical CVaR (``risk.RiskMeasure.from_categorical``), as D4PG's actor reads it."""
+  import risk
+  return float(risk.parse(f"cvar{alpha}").from_categorical(np.asarray(probs), np.asarray(values)))
+
 
 def huber_quantiles(x, w, taus, kappa: float) -> np.ndarray:
   """For each level of ``taus`` [T]: argmin_theta sum_v w_v |tau - 1{x_v < theta}| L_kappa(x_v - theta), the
