@@ -52,7 +52,7 @@ from absl import app, flags
 
 from sdpg_control.experiments import cores, sweep
 
-from tradeoff_stats import (collect, compare, comparison_markdown, conditioned_markdown,  # noqa: E402
+from tradeoff_stats import (agent_label, collect, compare, comparison_markdown, conditioned_markdown,  # noqa: E402
                             conditioned_vs_fixed, is_range, level_curves, level_spec, per_task, read_csv,
                             late_rows, split_arm, split_level, training_cost)
 
@@ -172,9 +172,11 @@ def late_markdown(late, comparison) -> str:
 
 def summarise(rows):
   summary = []
-  for key in sorted({(r["task"], r["agent"], r["risk"]) for r in rows}):
-    group = [r for r in rows if (r["task"], r["agent"], r["risk"]) == key]
-    entry = {"task": key[0], "agent": key[1], "risk": key[2], "seeds": len(group), "env_steps": group[0]["env_steps"]}
+  arm = lambda r: (r["task"], r["agent"], r.get("config", ""), r["risk"])
+  for key in sorted({arm(r) for r in rows}):
+    group = [r for r in rows if arm(r) == key]
+    entry = {"task": key[0], "agent": key[1], "config": key[2], "risk": key[3], "seeds": len(group),
+             "env_steps": group[0]["env_steps"]}
     for metric in METRICS:
       values = np.array([r[metric] for r in group], np.float64)
       entry[f"{metric}_mean"] = float(values.mean())
@@ -190,7 +192,7 @@ def summary_markdown(summary) -> str:
            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
   for s in summary:
     cell = lambda m, fmt: f"{s[m + '_mean']:{fmt}} ± {s[m + '_std']:{fmt}}"
-    lines.append(f"| {s['task']} | {s['agent']} | {s['risk']} | {s['seeds']} | {s['env_steps']} | "
+    lines.append(f"| {s['task']} | {agent_label(s)} | {s['risk']} | {s['seeds']} | {s['env_steps']} | "
                  f"{cell('return_mean', '.1f')} | {cell('return_cvar_0.1', '.1f')} | {cell('return_min', '.1f')} | "
                  f"{cell('risk_events_per_episode', '.2f')} | {cell('episodes_with_risk_event', '.2f')} | "
                  f"{cell('critic_predicted_cvar_0.1', '.1f')} | {cell('critic_pooled_cvar_0.1', '.1f')} | "
@@ -210,15 +212,20 @@ def plot(rows, out):
   for i, task in enumerate(tasks):
     for j, agent in enumerate(agents):
       ax = axes[i, j]
-      labels = list(dict.fromkeys(r["risk"] for r in rows))   # fixed specs and <range>@<level>, in order
-      for k, label in enumerate(labels):
-        group = [r for r in rows if (r["task"], r["agent"], r["risk"]) == (task, agent, label)]
+      panel = [r for r in rows if (r["task"], r["agent"]) == (task, agent)]
+      configs = list(dict.fromkeys(r.get("config", "") for r in panel))
+      # fixed specs and <range>@<level> in order; each arm's settings named in the title, or per arm if they differ
+      arms = list(dict.fromkeys((r["risk"], r.get("config", "")) for r in panel))
+      for k, (label, config) in enumerate(arms):
+        group = [r for r in panel if (r["risk"], r.get("config", "")) == (label, config)]
         for r in group:
           ax.scatter(r["return_mean"], r["return_cvar_0.1"], color=f"C{k}", marker=markers[r["seed"] % 10], s=30,
-                     label=label if r is group[0] else None)
+                     label=(label if len(configs) == 1 else f"{label} ({config or 'recipe'})") if r is group[0]
+                     else None)
       ax.set_xlabel("mean return (100 episodes)")
       ax.set_ylabel("CVaR-0.1 of return")
-      ax.set_title(f"{task}, {agent} (marker: seed)", fontsize=9)
+      shown = agent_label({"agent": agent, "config": configs[0]}) if len(configs) == 1 else agent
+      ax.set_title(f"{task}, {shown} (marker: seed)", fontsize=9)
       if ax.collections:   # this panel got a scatter
         ax.legend(fontsize=8)
       else:

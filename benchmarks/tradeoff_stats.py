@@ -10,6 +10,8 @@ import os
 
 import numpy as np
 
+import agents
+from sdpg_control.experiments import config as experiment_config
 from sdpg_control.experiments import sweep
 
 COMPARED = ["return_mean", "return_cvar_0.1", "risk_events_per_episode"]
@@ -18,6 +20,26 @@ COMPARED = ["return_mean", "return_cvar_0.1", "risk_events_per_episode"]
 def read_csv(path):
   with open(path, newline="") as f:
     return list(csv.DictReader(f))
+
+
+def config_changes(workdir) -> str:
+  """The run's agent settings that differ from its agent's recipe (``agents.PRESETS[agent]["control"]`` as the code
+  stands), ``"k=v,..."`` sorted by name in ``launch/run.py --config``'s syntax; ``""`` at the recipe or without a ``config.json``. Two arms of one agent on
+  one task are only paired when these agree (:func:`compare`)."""
+  path = os.path.join(workdir, "config.json")
+  if not os.path.exists(path):
+    return ""
+  with open(path) as f:
+    description = experiment_config.upgrade_run_description(json.load(f), path)
+  recipe = agents.PRESETS[description["agent"]]["control"]
+  changes = []
+  for name, value in sorted(description["agent_config"].items()):
+    default = getattr(recipe, name, None)
+    as_saved = list(default) if isinstance(default, tuple) else default   # JSON keeps tuples as lists
+    if value != as_saved:
+      shown = "(" + ",".join(str(v) for v in value) + ")" if isinstance(value, list) else value
+      changes.append(f"{name}={shown}")   # launch/run.py --config's syntax
+  return ",".join(changes)
 
 
 def is_range(risk_spec: str) -> bool:
@@ -94,20 +116,23 @@ MIN_SEEDS = 3
 
 def compare(rows, baseline: str = "neutral", metrics=COMPARED, num_resamples: int = 10000):
   """Rows of comparison.csv: for each (task, agent, risk != baseline, metric), risk minus baseline over the seeds
-  that both have, paired by seed (the same seed trains both in the same environment draws)."""
+  that both have, paired by seed (the same seed trains both in the same environment draws), each agent's arms
+  paired only within one ``config`` (:func:`config_changes`; rows without one count as the recipe)."""
   out = []
-  keys = sorted({(r["task"], r["agent"], r["risk"]) for r in rows}, key=lambda k: (k[0], k[1], k[2] == baseline))
-  for task, agent, risk_spec in keys:
+  arm = lambda r: (r["task"], r["agent"], r.get("config", ""), r["risk"])
+  keys = sorted({arm(r) for r in rows}, key=lambda k: (k[0], k[1], k[2], k[3] == baseline))
+  for task, agent, config, risk_spec in keys:
     if risk_spec == baseline:
       continue
-    base = {r["seed"]: r for r in rows if (r["task"], r["agent"], r["risk"]) == (task, agent, baseline)}
-    other = {r["seed"]: r for r in rows if (r["task"], r["agent"], r["risk"]) == (task, agent, risk_spec)}
+    base = {r["seed"]: r for r in rows if arm(r) == (task, agent, config, baseline)}
+    other = {r["seed"]: r for r in rows if arm(r) == (task, agent, config, risk_spec)}
     seeds = sorted(set(base) & set(other))
     if not seeds:
       continue
     for metric in metrics:
       diff, low, high = paired_bootstrap([other[s][metric] - base[s][metric] for s in seeds], num_resamples)
-      out.append({"task": task, "agent": agent, "risk": risk_spec, "metric": metric, "seeds": len(seeds),
+      out.append({"task": task, "agent": agent, "config": config, "risk": risk_spec, "metric": metric,
+                  "seeds": len(seeds),
                   "baseline_mean": float(np.mean([base[s][metric] for s in seeds])),
                   "risk_mean": float(np.mean([other[s][metric] for s in seeds])),
                   "difference": diff, "ci_low": low, "ci_high": high,
@@ -126,7 +151,7 @@ def train_seconds(workdir) -> float:
 
 def collect(task, agent, risk_spec, seed, workdir):
   """The run's rows: one for a fixed level, one per ``--levels`` value (``<range>@<level>``) for a risk range."""
-  seconds = train_seconds(workdir)
+  seconds, config = train_seconds(workdir), config_changes(workdir)
   with open(os.path.join(workdir, "evaluation", "report.json")) as f:
     report = json.load(f)
   if is_range(risk_spec):
@@ -135,7 +160,7 @@ def collect(task, agent, risk_spec, seed, workdir):
     for r in read_csv(os.path.join(workdir, "evaluation", "risk_levels.csv")):
       level = float(r["level"])
       at_cvar_01 = risk_spec.startswith("cvar") and level == 0.1   # the critic columns are CVaR-0.1's
-      rows.append({"task": task, "agent": agent, "risk": f"{risk_spec}@{level:g}", "seed": int(seed),
+      rows.append({"task": task, "agent": agent, "config": config, "risk": f"{risk_spec}@{level:g}", "seed": int(seed),
                    "env_steps": sweep.finished_steps(workdir), "episodes": report["num_episodes"],
                    "return_mean": float(r["return_mean"]), "return_cvar_0.1": float(r["return_cvar_0.1"]),
                    "return_min": nan, "risk_events_per_episode": float(r["risk_events_per_episode"]),
@@ -147,7 +172,7 @@ def collect(task, agent, risk_spec, seed, workdir):
                        float(r.get("monte_carlo_bootstrapped_risk") or nan) if at_cvar_01 else nan})
     return rows
   stats, events = report["stats"], report.get("risk_events", {})
-  return [{"task": task, "agent": agent, "risk": risk_spec, "seed": int(seed),
+  return [{"task": task, "agent": agent, "config": config, "risk": risk_spec, "seed": int(seed),
           "env_steps": sweep.finished_steps(workdir), "episodes": report["num_episodes"],
           "return_mean": stats["mean"]["value"], "return_cvar_0.1": stats["cvar_0.1"]["value"],
           "return_min": stats["min"]["value"],
@@ -183,10 +208,15 @@ def late_rows(task, agent, risk_spec, seed, workdir, start_fraction: float):
   late = [r for r in evaluations if int(r["env_steps"]) >= start_fraction * last]   # never empty: ``last`` is in
   # a task without risky events has no risk_events_mean column: nan, as collect() gives
   mean = lambda key: float(np.mean([float(r.get(key) or "nan") for r in late]))
-  return [{"task": task, "agent": agent, "risk": risk_spec, "seed": int(seed),
+  return [{"task": task, "agent": agent, "config": config_changes(workdir), "risk": risk_spec, "seed": int(seed),
            "from_frames": min(int(r["env_steps"]) for r in late), "to_frames": last, "evaluations": len(late),
            "return_mean": mean("return_mean"), "return_cvar_0.1": mean("return_cvar_0.1"),
            "risk_events_per_episode": mean("risk_events_mean")}]
+
+
+def agent_label(row) -> str:
+  """The agent as the tables show it: ``sdpg``, or ``sdpg (n_step=10)`` where its settings differ from the recipe."""
+  return f"{row['agent']} ({row['config']})" if row.get("config") else row["agent"]
 
 
 def comparison_markdown(comparison) -> str:
@@ -194,7 +224,7 @@ def comparison_markdown(comparison) -> str:
            "|---|---|---|---|---|---|---|---|---|"]
   for c in comparison:
     mark = " *" if c["excludes_zero"] else ""
-    lines.append(f"| {c['task']} | {c['agent']} | {c['risk']} | {c['metric']} | {c['seeds']} | "
+    lines.append(f"| {c['task']} | {agent_label(c)} | {c['risk']} | {c['metric']} | {c['seeds']} | "
                  f"{c['baseline_mean']:.2f} | {c['risk_mean']:.2f} | {c['difference']:+.2f}{mark} | "
                  f"[{c['ci_low']:+.2f}, {c['ci_high']:+.2f}] |")
   return "\n".join(lines) + ("\n\n(* the interval excludes 0; paired by seed, percentile bootstrap over seeds; "

@@ -244,3 +244,37 @@ def test_collecting_archived_runs_writes_the_final_and_the_late_comparison(tmp_p
   assert [(r["metric"], float(r["difference"])) for r in late] == [(e["metric"], e["difference"]) for e in expected]
   assert "30000-50000 (3 evaluations)" in (out / "late.md").read_text()
   assert "| point_mass_cliff | d4pg | cvar0.1 | risk_events_per_episode | 3 |" in (out / "comparison.md").read_text()
+
+
+def test_config_changes_name_what_differs_from_the_recipe_and_keep_configs_apart(tmp_path):
+  """A run's settings against its agent's recipe: only the changed fields, sorted, in --config's syntax; compare()
+  never pairs a neutral arm of one config with a risk-averse arm of another."""
+  import dataclasses
+  import json
+  import agents
+  stats = load_module()
+  recipe = dataclasses.asdict(agents.PRESETS["sdpg"]["control"])
+  def run(name, **changes):
+    folder = tmp_path / name
+    folder.mkdir()
+    saved = {k: list(v) if isinstance(v, tuple) else v for k, v in {**recipe, **changes}.items()}
+    (folder / "config.json").write_text(json.dumps({"format": 2, "agent": "sdpg", "agent_config": saved}))
+    return str(folder)
+  assert stats.config_changes(run("recipe")) == ""
+  assert stats.config_changes(str(tmp_path / "missing")) == ""
+  changed = run("changed", n_step=recipe["n_step"] + 7, noise_mode="add" if recipe["noise_mode"] != "add" else "concat",
+                critic_hidden_sizes=(64, 64))
+  expected = (f"critic_hidden_sizes=(64,64),n_step={recipe['n_step'] + 7},"
+              f"noise_mode={'add' if recipe['noise_mode'] != 'add' else 'concat'}")
+  assert stats.config_changes(changed) == expected
+  assert stats.agent_label({"agent": "sdpg", "config": "n_step=10"}) == "sdpg (n_step=10)"
+  assert stats.agent_label({"agent": "d4pg", "config": ""}) == "d4pg"
+  # Two configs on one task: each risk-averse arm is paired with its own config's neutral arm only. Config "a":
+  # cvar0.1 minus neutral = 5 - 0 = +5 on seeds 0-2; config "b" has no neutral arm, so no row.
+  rows = [dict(_row("pm", "sdpg", "neutral", s, 0.0, 0.0, 1.0), config="a") for s in range(3)]
+  rows += [dict(_row("pm", "sdpg", "cvar0.1", s, 5.0, 5.0, 0.0), config="a") for s in range(3)]
+  rows += [dict(_row("pm", "sdpg", "cvar0.1", s, 50.0, 50.0, 0.0), config="b") for s in range(3)]
+  table = stats.compare(rows, num_resamples=200)
+  assert {(c["config"], c["metric"], c["difference"]) for c in table} == {
+      ("a", "return_mean", 5.0), ("a", "return_cvar_0.1", 5.0), ("a", "risk_events_per_episode", -1.0)}
+  assert "| pm | sdpg (a) | cvar0.1 | return_mean | 3 |" in stats.comparison_markdown(table)
