@@ -22,6 +22,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from critic_tail_stats import generator_rows, load_run, noise_grid, visited  # noqa: E402
+from tradeoff_stats import config_changes  # noqa: E402
 
 FLAGS = flags.FLAGS
 flags.DEFINE_list("workdirs", [], "SDPG run folders.")
@@ -39,8 +40,8 @@ def main(argv):
   from agents import runs
   from sdpg_control.experiments import sweep
 
-  results, lines = [], ["| run | checkpoint | states x generators | affine share: median (min-max) | std: median | "
-                        "mean - CVaR-0.1: median |", "|---|---|---|---|---|---|"]
+  results, lines = [], ["| run | settings against the recipe | checkpoint | states x generators | affine share: median "
+                        "(min-max) | std: median | mean - CVaR-0.1: median |", "|---|---|---|---|---|---|---|"]
   for workdir in FLAGS.workdirs:
     try:
       saved, builder, env, spec, learner, checkpoint = load_run(workdir, FLAGS.seed)
@@ -62,10 +63,10 @@ def main(argv):
       rows += generator_rows(step, q, z, builder.config.num_critics, ALPHA)
     share = np.array([r["affine_share"] for r in rows])
     gap = np.array([r["mean"] - r["cvar"] for r in rows])
-    name = os.path.basename(os.path.normpath(workdir))
-    results.append({"run": name, "checkpoint": checkpoint, "task": experiment["task"], "rows": rows,
+    name, settings = os.path.basename(os.path.normpath(workdir)), config_changes(workdir)
+    results.append({"run": name, "settings": settings, "checkpoint": checkpoint, "task": experiment["task"], "rows": rows,
                     "affine_share_median": float(np.median(share)), "gap_median": float(np.median(gap))})
-    lines.append(f"| {name} | {os.path.basename(checkpoint)} | {len(rows)} | {np.median(share):.3f} "
+    lines.append(f"| {name} | {settings or 'recipe'} | {os.path.basename(checkpoint)} | {len(rows)} | {np.median(share):.3f} "
                  f"({share.min():.3f}-{share.max():.3f}) | {np.median([r['std'] for r in rows]):.2f} | "
                  f"{np.median(gap):.2f} |")
     print(lines[-1], flush=True)
