@@ -90,8 +90,10 @@ def test_generator_samples_depend_on_noise_one_sample_per_noise_value():
 # case is one compile (about 30 s in CI) that covers several code paths.
 @pytest.mark.parametrize("overrides", [{}, {"noise_layer": 1, "noise_mode": "add", "normalization": "none"},
                                        {"action_layer": 2, "noise_dim": 3},
-                                       {"action_layer": 2, "noise_layer": 1, "target_policy_noise": 0.2},
-                                       {"num_critics": 1}, {"num_critics": 1, "noise_layer": 1, "noise_mode": "add"}])
+                                       {"action_layer": 2, "noise_layer": 1, "target_policy_noise": 0.2,
+                                        "noise_features": 4},
+                                       {"num_critics": 1, "noise_features": 8, "noise_mode": "add"},
+                                       {"num_critics": 1, "noise_layer": 1, "noise_mode": "add"}])
 def test_learner_step_finite_traces_once_and_deterministic(overrides):
   config = SDPGConfig(**{**TINY.__dict__, **overrides})
   spec = agent_testing.fake_spec()
@@ -166,9 +168,34 @@ def test_save_restore_round_trip():
 
 def test_bad_config_values():
   for bad in ({"noise_layer": 3}, {"noise_mode": "mul"}, {"normalization": "batchnorm"}, {"num_samples": 0},
-              {"critic_hidden_sizes": (4, 4, 4)}, {"target_update_tau": 0.0}, {"dqda_clipping": 0.0}):
+              {"critic_hidden_sizes": (4, 4, 4)}, {"target_update_tau": 0.0}, {"dqda_clipping": 0.0},
+              {"noise_features": -1}):
     with pytest.raises(ValueError):
       SDPGConfig(**bad)
+  with pytest.raises(ValueError, match="noise_dim = 1 when noise_features > 0"):
+    SDPGConfig(noise_features=4, noise_dim=2)
+
+
+def test_cosine_noise_features_by_hand():
+  # q = 0 is the median, Phi(0) = 1/2: cos(pi k / 2) = 0, -1, 0, 1 for k = 1..4. q = 1.959964 is the 97.5% level:
+  # cos(pi 0.975) = -cos(0.025 pi) = -0.996917, cos(2 pi 0.975) = cos(0.05 pi) = 0.987688.
+  features = networks_lib.cosine_noise_features(jnp.array([[0.0], [1.959964]]), 4)
+  np.testing.assert_allclose(features[0], [0.0, -1.0, 0.0, 1.0], atol=1e-6)
+  np.testing.assert_allclose(features[1, :2], [-0.996917, 0.987688], atol=1e-5)
+  # The critic with K features: a [K, H] noise map, and the samples still a function of their own noise alone.
+  spec = agent_testing.fake_spec()
+  config = SDPGConfig(**{**TINY.__dict__, "noise_features": 6})
+  nets = networks_lib.make_networks(spec, config)
+  params = nets.critic_init(jax.random.PRNGKey(0))
+  shapes = {k: v.shape for module in params.values() for k, v in module.items() if k == "critic_2q_w"}
+  assert shapes == {"critic_2q_w": (6, config.critic_hidden_sizes[1])}
+  batch = agent_testing.random_transitions(spec, 2)
+  q = jax.random.normal(jax.random.PRNGKey(1), (2, 5, 1))
+  z = nets.critic_apply(params, batch.observation, batch.action, q)
+  z_rev = nets.critic_apply(params, batch.observation, batch.action, q[:, ::-1])
+  k = config.num_critics
+  np.testing.assert_allclose(np.asarray(z_rev).reshape(2, k, 5), np.asarray(z).reshape(2, k, 5)[:, :, ::-1],
+                             rtol=1e-5, atol=1e-6)
 
 
 def test_dqda_clipping_option():

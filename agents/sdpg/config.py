@@ -53,6 +53,11 @@ class SDPGConfig(Validated):
   (authors' code); "concat": the same function class, initialised as one linear map of the concatenated inputs (so
   the action and noise weights are as small as the observation features' and the initial action gradient depends
   on the state)."""
+  noise_features: int = setting(0, Int(low=0, high=1024))
+  """0 (the paper): the noise q enters the critic as it is. K > 0: each scalar noise sample enters as K cosine
+  features ``cos(pi k Phi(q))``, k = 1..K, of its quantile level ``Phi(q)`` (the normal CDF), through a [K, H] map:
+  IQN's quantile embedding (Dabney et al. 2018, K = 64), which lets the generator bend at a small quantile level
+  (a rare penalty) where a linear map of q makes it nearly affine in q. Needs ``noise_dim = 1``."""
   normalization: str = setting("layernorm", Choice(NORMALIZATIONS))
   """"none" (authors' code) or "layernorm" after the critic's per-transition hidden layer (and the policy's layers
   with network="mlp"); the per-sample layer stays un-normalised, on the fast chunked head."""
@@ -95,7 +100,9 @@ class SDPGConfig(Validated):
 
   RELATIONS: ClassVar[tuple] = REPLAY_RELATIONS + (
       Relation(("target_drop", "num_samples"), lambda c: c.target_drop < c.num_samples,
-               "num_samples > target_drop (each generator keeps at least one target sample)"),)
+               "num_samples > target_drop (each generator keeps at least one target sample)"),
+      Relation(("noise_features", "noise_dim"), lambda c: c.noise_features == 0 or c.noise_dim == 1,
+               "noise_dim = 1 when noise_features > 0 (the cosine features embed one scalar quantile level)"),)
 
 
 PRESETS = {

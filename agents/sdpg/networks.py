@@ -124,8 +124,16 @@ def _linear_params(in_dim, out_dim, name, fan_in=None, bias=True):
   return w, b
 
 
+def cosine_noise_features(q, num_features: int):
+  """q [..., 1] standard-normal noise -> [..., K] features ``cos(pi k Phi(q))``, k = 1..K (IQN's quantile embedding
+  of the level ``Phi(q)`` in (0, 1))."""
+  level = jax.scipy.special.ndtr(q)                                        # [..., 1]
+  return jnp.cos(jnp.pi * jnp.arange(1, num_features + 1, dtype=q.dtype) * level)
+
+
 def make_networks(spec: EnvironmentSpec, config: SDPGConfig) -> SDPGNetworks:
-  act_dim, d = spec.act_dim, config.noise_dim
+  act_dim = spec.act_dim
+  d = config.noise_features or config.noise_dim   # the width of what enters the critic per sample
   h1_size, h2_size = config.critic_hidden_sizes
   layernorm = config.normalization == "layernorm"
 
@@ -143,7 +151,9 @@ def make_networks(spec: EnvironmentSpec, config: SDPGConfig) -> SDPGNetworks:
     return hk.Linear(act_dim, w_init=hk.initializers.VarianceScaling(1e-4), name="policy_head")(h)
 
   def generator_fn(o, a, q):
-    """One generator: o [B, O], a [B, A], q [B, n, d] -> z [B, n]."""
+    """One generator: o [B, O], a [B, A], q [B, n, noise_dim] -> z [B, n]."""
+    if config.noise_features:
+      q = cosine_noise_features(q, config.noise_features)                  # [B, n, K]
     concat = config.noise_mode == "concat"
     action_first = config.action_layer == 1
     if config.noise_layer == 2:
@@ -196,7 +206,7 @@ def make_networks(spec: EnvironmentSpec, config: SDPGConfig) -> SDPGNetworks:
   critic_first = hk.without_apply_rng(hk.transform(critic_first_fn))
   dummy_o = np.zeros((1, spec.obs_dim), np.float32)
   dummy_a = np.zeros((1, act_dim), np.float32)
-  dummy_q = np.zeros((1, 2, d), np.float32)
+  dummy_q = np.zeros((1, 2, config.noise_dim), np.float32)
   return SDPGNetworks(
       policy_init=jax.jit(lambda key: policy.init(key, dummy_o)),
       policy_pre_tanh=policy.apply,
@@ -204,7 +214,7 @@ def make_networks(spec: EnvironmentSpec, config: SDPGConfig) -> SDPGNetworks:
       critic_init=jax.jit(lambda key: critic.init(key, dummy_o, dummy_a, dummy_q)),
       critic_apply=critic.apply,
       critic_first_apply=critic_first.apply,
-      noise_dim=d,
+      noise_dim=config.noise_dim,
       act_dim=act_dim,
   )
 
