@@ -93,7 +93,7 @@ def test_generator_samples_depend_on_noise_one_sample_per_noise_value():
                                        {"action_layer": 2, "noise_layer": 1, "target_policy_noise": 0.2,
                                         "noise_features": 4},
                                        {"num_critics": 1, "noise_features": 8, "noise_mode": "add"},
-                                       {"num_critics": 1, "noise_layer": 1, "noise_mode": "add"}])
+                                       {"num_critics": 1, "noise_layer": 1, "noise_mode": "add", "value_scale": 10.0}])
 def test_learner_step_finite_traces_once_and_deterministic(overrides):
   config = SDPGConfig(**{**TINY.__dict__, **overrides})
   spec = agent_testing.fake_spec()
@@ -370,3 +370,20 @@ def test_actor_on_the_first_generator_reads_generator_0_alone(dqda_clipping):
     assert np.isfinite(float(learner.step()["actor_loss"]))
   with pytest.raises(ValueError, match="actor_generators"):
     SDPGConfig(**{**TINY.__dict__, "actor_generators": "second"})
+
+
+def test_value_scale_multiplies_the_samples_of_the_same_parameters():
+  # The same parameters (the scale is not in them): every sample of every generator is s times its s = 1 value.
+  spec = agent_testing.fake_spec()
+  plain = networks_lib.make_networks(spec, TINY)
+  scaled = networks_lib.make_networks(spec, SDPGConfig(**{**TINY.__dict__, "value_scale": 25.0}))
+  params = plain.critic_init(jax.random.PRNGKey(0))
+  assert jax.tree_util.tree_structure(params) == jax.tree_util.tree_structure(scaled.critic_init(jax.random.PRNGKey(0)))
+  batch = agent_testing.random_transitions(spec, 3)
+  q = jax.random.normal(jax.random.PRNGKey(1), (3, 4, 1))
+  np.testing.assert_allclose(scaled.critic_apply(params, batch.observation, batch.action, q),
+                             25.0 * plain.critic_apply(params, batch.observation, batch.action, q), rtol=1e-6)
+  np.testing.assert_allclose(scaled.critic_first_apply(params, batch.observation, batch.action, q),
+                             25.0 * plain.critic_first_apply(params, batch.observation, batch.action, q), rtol=1e-6)
+  with pytest.raises(ValueError):
+    SDPGConfig(value_scale=0.0)

@@ -58,6 +58,12 @@ class SDPGConfig(Validated):
   features ``cos(pi k Phi(q))``, k = 1..K, of its quantile level ``Phi(q)`` (the normal CDF), through a [K, H] map:
   IQN's quantile embedding (Dabney et al. 2018, K = 64), which lets the generator bend at a small quantile level
   (a rare penalty) where a linear map of q makes it nearly affine in q. Needs ``noise_dim = 1``."""
+  value_scale: float = setting(1.0, Float(low=0.0, low_open=True))
+  """s: the generator's output layer is read in units of s (z = s * (w3 . h + b3)). Adam moves each weight by about
+  its learning rate per update whatever the gradient's size, so a sample can move only about s * lr * (the
+  activations it alone uses) per update: a penalty of -80 that a few hidden units must carry takes tens of thousands
+  of updates at s = 1 (the paper). s > 1 is a fixed value normalisation (an output in units of s), not a change of
+  the loss."""
   normalization: str = setting("layernorm", Choice(NORMALIZATIONS))
   """"none" (authors' code) or "layernorm" after the critic's per-transition hidden layer (and the policy's layers
   with network="mlp"); the per-sample layer stays un-normalised, on the fast chunked head."""

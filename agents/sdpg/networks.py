@@ -183,23 +183,28 @@ def make_networks(spec: EnvironmentSpec, config: SDPGConfig) -> SDPGNetworks:
       h2 = jax.nn.relu(hk.Linear(h2_size, name="critic_2")(h1))
       return hk.Linear(1, name="critic_3")(h2)[..., 0]
 
+  def scaled_generator(o, a, q):
+    """generator_fn's samples in return units: z = value_scale * the network's output."""
+    z = generator_fn(o, a, q)
+    return z if config.value_scale == 1.0 else config.value_scale * z
+
   def critic_fn(o, a, q):
     """o [B, O], a [B, A], q [B, n, d] -> z [B, K n]. One generator keeps its parameter names unscoped (run folders
     from before the option load); K > 1 scope theirs ``generator_k/``."""
     if config.num_critics == 1:
-      return generator_fn(o, a, q)
+      return scaled_generator(o, a, q)
     zs = []
     for k in range(config.num_critics):
       with hk.name_scope(f"generator_{k}"):
-        zs.append(generator_fn(o, a, q))
+        zs.append(scaled_generator(o, a, q))
     return jnp.concatenate(zs, -1)
 
   def critic_first_fn(o, a, q):
     """o [B, O], a [B, A], q [B, n, d] -> generator 0's z [B, n], under critic_fn's parameter names."""
     if config.num_critics == 1:
-      return generator_fn(o, a, q)
+      return scaled_generator(o, a, q)
     with hk.name_scope("generator_0"):
-      return generator_fn(o, a, q)
+      return scaled_generator(o, a, q)
 
   policy = hk.without_apply_rng(hk.transform(policy_fn))
   critic = hk.without_apply_rng(hk.transform(critic_fn))
