@@ -5,13 +5,14 @@ levels log-uniformly) gives one row per evaluated level, named ``<range>@<level>
 risk-averse arm with the neutral one by seed.
 """
 import csv
+import dataclasses
 import json
 import os
 
 import numpy as np
 
 import agents
-from sdpg_control.experiments import config as experiment_config
+from agents import runs
 from sdpg_control.experiments import sweep
 
 COMPARED = ["return_mean", "return_cvar_0.1", "risk_events_per_episode"]
@@ -24,21 +25,17 @@ def read_csv(path):
 
 def config_changes(workdir) -> str:
   """The run's agent settings that differ from its agent's recipe (``agents.PRESETS[agent]["control"]`` as the code
-  stands), ``"k=v,..."`` sorted by name in ``launch/run.py --config``'s syntax; ``""`` at the recipe or without a ``config.json``. Two arms of one agent on
-  one task are only paired when these agree (:func:`compare`)."""
-  path = os.path.join(workdir, "config.json")
-  if not os.path.exists(path):
+  stands), ``"k=v,..."`` sorted by name in ``launch/run.py --config``'s syntax; ``""`` at the recipe or without a
+  ``config.json``. Two arms of one agent on one task are only paired when these agree (:func:`compare`)."""
+  if not os.path.exists(os.path.join(workdir, "config.json")):
     return ""
-  with open(path) as f:
-    description = experiment_config.upgrade_run_description(json.load(f), path)
-  recipe = agents.PRESETS[description["agent"]]["control"]
+  saved, config, _ = runs.read(workdir)
+  recipe = agents.PRESETS[saved["agent"]]["control"]
   changes = []
-  for name, value in sorted(description["agent_config"].items()):
-    default = getattr(recipe, name, None)
-    as_saved = list(default) if isinstance(default, tuple) else default   # JSON keeps tuples as lists
-    if value != as_saved:
-      shown = "(" + ",".join(str(v) for v in value) + ")" if isinstance(value, list) else value
-      changes.append(f"{name}={shown}")   # launch/run.py --config's syntax
+  for name in sorted(f.name for f in dataclasses.fields(config)):
+    value = getattr(config, name)
+    if value != getattr(recipe, name):
+      changes.append(f"{name}=" + ("(" + ",".join(map(str, value)) + ")" if isinstance(value, tuple) else str(value)))
   return ",".join(changes)
 
 
