@@ -59,11 +59,11 @@ class SDPGConfig(Validated):
   IQN's quantile embedding (Dabney et al. 2018, K = 64), which lets the generator bend at a small quantile level
   (a rare penalty) where a linear map of q makes it nearly affine in q. Needs ``noise_dim = 1``."""
   value_scale: float = setting(1.0, Float(low=0.0, low_open=True))
-  """s: the generator's output layer is read in units of s (z = s * (w3 . h + b3)). Adam moves each weight by about
-  its learning rate per update whatever the gradient's size, so a sample can move only about s * lr * (the
-  activations it alone uses) per update: a penalty of -80 that a few hidden units must carry takes tens of thousands
-  of updates at s = 1 (the paper). s > 1 is a fixed value normalisation (an output in units of s), not a change of
-  the loss."""
+  """s: the generator's output layer is read in units of s (z = s * (w3 . h + b3)), a fixed value normalisation,
+  not a change of the loss; 1 is the paper. Adam moves each weight by about its learning rate per update whatever
+  the gradient's size, so s scales how far an update can move a sample in return units. Measured on the one-state
+  chain's fixed target (docs/risk_tradeoff.md): s = 10 did not make the rare tail ten times faster (with
+  noise_mode=add about as much as a 3.3 times larger learning rate; with concat nothing)."""
   normalization: str = setting("layernorm", Choice(NORMALIZATIONS))
   """"none" (authors' code) or "layernorm" after the critic's per-transition hidden layer (and the policy's layers
   with network="mlp"); the per-sample layer stays un-normalised, on the fast chunked head."""
