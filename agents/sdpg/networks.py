@@ -151,9 +151,7 @@ def make_networks(spec: EnvironmentSpec, config: SDPGConfig) -> SDPGNetworks:
     return hk.Linear(act_dim, w_init=hk.initializers.VarianceScaling(1e-4), name="policy_head")(h)
 
   def generator_fn(o, a, q):
-    """One generator: o [B, O], a [B, A], q [B, n, noise_dim] -> z [B, n]."""
-    if config.noise_features:
-      q = cosine_noise_features(q, config.noise_features)                  # [B, n, K]
+    """One generator: o [B, O], a [B, A], q [B, n, d] (the noise as it enters: :func:`embedded`) -> z [B, n]."""
     concat = config.noise_mode == "concat"
     action_first = config.action_layer == 1
     if config.noise_layer == 2:
@@ -183,6 +181,11 @@ def make_networks(spec: EnvironmentSpec, config: SDPGConfig) -> SDPGNetworks:
       h2 = jax.nn.relu(hk.Linear(h2_size, name="critic_2")(h1))
       return hk.Linear(1, name="critic_3")(h2)[..., 0]
 
+  def embedded(q):
+    """q [B, n, noise_dim] -> what enters every generator, [B, n, d]: q itself, or its cosine features (computed once
+    for all K generators)."""
+    return cosine_noise_features(q, config.noise_features) if config.noise_features else q
+
   def scaled_generator(o, a, q):
     """generator_fn's samples in return units: z = value_scale * the network's output."""
     z = generator_fn(o, a, q)
@@ -191,6 +194,7 @@ def make_networks(spec: EnvironmentSpec, config: SDPGConfig) -> SDPGNetworks:
   def critic_fn(o, a, q):
     """o [B, O], a [B, A], q [B, n, d] -> z [B, K n]. One generator keeps its parameter names unscoped (run folders
     from before the option load); K > 1 scope theirs ``generator_k/``."""
+    q = embedded(q)
     if config.num_critics == 1:
       return scaled_generator(o, a, q)
     zs = []
@@ -201,6 +205,7 @@ def make_networks(spec: EnvironmentSpec, config: SDPGConfig) -> SDPGNetworks:
 
   def critic_first_fn(o, a, q):
     """o [B, O], a [B, A], q [B, n, d] -> generator 0's z [B, n], under critic_fn's parameter names."""
+    q = embedded(q)
     if config.num_critics == 1:
       return scaled_generator(o, a, q)
     with hk.name_scope("generator_0"):
