@@ -37,7 +37,7 @@ def read(workdir: str) -> Tuple[dict, object, object]:
     raise RunFolderError(f"{path}: unknown agent {saved.get('agent')!r}; allowed: {', '.join(AGENTS)}")
   _, config_cls = AGENTS[saved["agent"]]
   try:
-    agent_config = config_cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in saved["agent_config"].items()})
+    agent_config = experiment_config.saved_agent_config(config_cls, saved)
   except (TypeError, ValueError) as e:
     raise RunFolderError(f"{path}: agent config: {e}") from None
   return saved, agent_config, make_builder(saved["agent"], agent_config)

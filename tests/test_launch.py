@@ -235,6 +235,58 @@ def test_incompatible_checkpoint(tmp_path):
     other.restore()
 
 
+def _without_agent_fields(experiment, fields):
+  """Makes ``experiment`` describe itself (and so save checkpoints) as code from before ``fields`` existed did."""
+  describe = experiment.describe
+  def old_describe():
+    d = describe()
+    return {**d, "agent_config": {k: v for k, v in d["agent_config"].items() if k not in fields}}
+  experiment.describe = old_describe
+
+
+def test_checkpoint_saved_before_a_field_was_added_resumes(tmp_path):
+  # A run checkpointed before noise_features and value_scale existed (2026-12-24) resumes: the checkpoint's config is
+  # read back as the run folder's is, the missing fields at the values that reproduce it (0 and 1.0, today's too;
+  # target_drop, not in _ADDED_AGENT_FIELDS, at its dataclass default 0).
+  # The same checkpoint is refused by a run that sets a new field otherwise (value_scale=2 against the 1.0 the old
+  # code ran with), naming the field's two values.
+  import dataclasses
+  first = _experiment(tmp_path / "run", 100)
+  _without_agent_fields(first, ("noise_features", "value_scale", "target_drop"))
+  first.run()
+  assert _experiment(tmp_path / "run", 200).restore().endswith("ckpt_0000000100.npz")
+  other = _experiment(tmp_path / "run", 200)
+  other.builder = agents.make_builder("sdpg", dataclasses.replace(other.builder.config, value_scale=2.0))
+  with pytest.raises(checkpointing.CheckpointError, match=r"incompatible.*'value_scale': 1\.0.*'value_scale': 2\.0"):
+    other.restore()
+
+
+# The agent fields a format-2 run folder held before the fields in config._ADDED_AGENT_FIELDS were added (each added
+# later with its dataclass default reproducing the earlier code, so not listed there).
+_FORMAT_2_AGENT_FIELDS = {
+    "sdpg": {"actor_generators", "batch_size", "critic_hidden_sizes", "critic_learning_rate", "discount",
+             "dqda_clipping", "huber_threshold", "max_replay_size", "min_replay_size", "n_step", "network", "noise_dim",
+             "noise_layer", "noise_mode", "normalization", "num_samples", "policy_hidden_sizes",
+             "policy_learning_rate", "pre_tanh_bound", "pre_tanh_penalty", "sigma", "target_drop",
+             "target_update_tau"},
+    "d4pg": {"batch_size", "clipped_support_warning", "critic_hidden_sizes", "critic_learning_rate", "discount",
+             "dqda_clipping", "max_replay_size", "min_replay_size", "n_step", "network", "num_atoms", "num_critics",
+             "policy_hidden_sizes", "policy_learning_rate", "pre_tanh_bound", "pre_tanh_penalty", "sigma",
+             "target_update_period", "target_update_tau", "vmax", "vmin"}}
+
+
+@pytest.mark.parametrize("agent", sorted(agents.AGENTS))
+def test_every_added_agent_field_states_the_value_older_runs_ran_with(agent):
+  # A field added to an agent's config needs its entry in config._ADDED_AGENT_FIELDS (the value the code before it
+  # behaved as), or checkpoints of running sweeps may not resume and old folders read back wrong.
+  import dataclasses
+  from sdpg_control.experiments import config as experiment_config
+  fields = {f.name for f in dataclasses.fields(agents.AGENTS[agent][1])}
+  added = set(experiment_config._ADDED_AGENT_FIELDS.get(agent, {}))
+  assert fields == _FORMAT_2_AGENT_FIELDS[agent] | added, (
+      f"new {agent} fields without an entry in _ADDED_AGENT_FIELDS: {sorted(fields - _FORMAT_2_AGENT_FIELDS[agent] - added)}")
+
+
 def test_checkpoint_of_another_penalty_rule_is_refused(tmp_path):
   """A risky task's rule is recorded with the run; a checkpoint made under another rule (the task was retuned) is
   refused, naming both rules, rather than resumed under today's."""

@@ -187,9 +187,10 @@ _FORMAT_1_AGENT_DEFAULTS = {"pre_tanh_penalty": 0.0, "pre_tanh_bound": 3.0}
 
 
 # Agent fields added within format 2, with the values that reproduce the runs saved before them (the code before
-# a field behaved as this value).
+# a field behaved as this value). A field missing here and from a saved description takes its dataclass default
+# (``saved_agent_config``); list every new field anyway (tests/test_launch.py holds the fields format 2 began with).
 _ADDED_AGENT_FIELDS = {"sdpg": {"action_layer": 2, "target_policy_noise": 0.0, "target_noise_clip": 0.5,
-                                "num_critics": 1, "policy_delay": 1},
+                                "num_critics": 1, "policy_delay": 1, "noise_features": 0, "value_scale": 1.0},
                        "d4pg": {"policy_delay": 1}}
 
 
@@ -233,6 +234,12 @@ def _with_added_fields(description: dict) -> dict:
   if "experiment" in description:
     out["experiment"] = {**_ADDED_EXPERIMENT_FIELDS, **description["experiment"]}
   return out
+
+
+def saved_agent_config(config_cls, description: dict):
+  """The agent config (a ``config_cls``) of an upgraded run description: JSON lists back to tuples, and a field the
+  description lacks at its dataclass default. A field this version does not know raises ``TypeError``."""
+  return config_cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in description["agent_config"].items()})
 
 
 def target_lag_frames(agent_config, experiment: ExperimentConfig) -> Optional[float]:

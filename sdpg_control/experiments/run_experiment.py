@@ -16,8 +16,8 @@ from sdpg_control import (actors, checkpointing, conditioning, core, counting, e
 from sdpg_control.envs import risky, state as env_state
 from sdpg_control.experiments import provenance
 from sdpg_control.experiments.builder import AgentBuilder
-from sdpg_control.experiments.config import (RUN_FORMAT, ExperimentConfig, RunFormatError, target_lag_frames,
-                                             upgrade_run_description)
+from sdpg_control.experiments.config import (RUN_FORMAT, ExperimentConfig, RunFormatError, saved_agent_config,
+                                             target_lag_frames, upgrade_run_description)
 from sdpg_control.replay import NStepAdder, RateLimiter, ReplayBuffer
 
 CSV_LABELS = ("train", "eval", "learner")
@@ -232,6 +232,12 @@ class Experiment:
     except RunFormatError as e:
       raise checkpointing.CheckpointError(str(e)) from None
     mine = json.loads(json.dumps(self.describe()))  # tuples become lists, as in the saved copy
+    if saved["agent"] == mine["agent"]:   # the saved agent config as read back: fields added since at their defaults
+      try:
+        saved["agent_config"] = json.loads(json.dumps(dataclasses.asdict(
+            saved_agent_config(type(self.builder.config), saved))))
+      except (TypeError, ValueError) as e:
+        raise checkpointing.CheckpointError(f"{path}: checkpoint's agent config cannot be read: {e}") from None
     for key in ("agent", "agent_config", "risk"):
       if saved[key] != mine[key]:
         raise checkpointing.CheckpointError(
