@@ -117,7 +117,10 @@ def compare(rows, baseline: str = "neutral", metrics=COMPARED, num_resamples: in
   paired only within one ``config`` (:func:`config_changes`; rows without one count as the recipe)."""
   out = []
   arm = lambda r: (r["task"], r["agent"], r.get("config", ""), r["risk"])
-  keys = sorted({arm(r) for r in rows}, key=lambda k: (k[0], k[1], k[2], k[3] == baseline))
+  first = {}
+  for r in rows:
+    first.setdefault(r["risk"], len(first))   # risks in the order the rows first show them (the sweep's --risks)
+  keys = sorted({arm(r) for r in rows}, key=lambda k: (k[0], k[1], k[2], k[3] == baseline, first[k[3]]))
   for task, agent, config, risk_spec in keys:
     if risk_spec == baseline:
       continue

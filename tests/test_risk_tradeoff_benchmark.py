@@ -57,6 +57,11 @@ def test_compare_pairs_seeds_and_flags_intervals_that_exclude_zero():
   entry = module.compare(rows, num_resamples=4000)[0]
   assert (entry["ci_low"], entry["ci_high"]) == (1.0, 2.0) and not entry["excludes_zero"]
   assert "+1.50 |" in module.comparison_markdown([entry])
+  # Within a task the risks come in the order the rows first show them (the sweep's --risks), whatever the hashing.
+  rows = [_row("pm", "d4pg", r, s, 0.0, 0.0, 0.0) for r in ("wang-0.75", "neutral", "cvar0.1", "cvar0.5")
+          for s in range(2)]
+  order = [c["risk"] for c in module.compare(rows, num_resamples=100)][::3]   # three metrics per risk
+  assert order == ["wang-0.75", "cvar0.1", "cvar0.5"]
 
 
 def test_a_conditioned_run_gives_one_row_per_level(tmp_path):
