@@ -261,9 +261,10 @@ def test_checkpoint_saved_before_a_field_was_added_resumes(tmp_path):
     other.restore()
 
 
-# The agent fields a format-2 run folder held before the fields in config._ADDED_AGENT_FIELDS were added (each added
-# later with its dataclass default reproducing the earlier code, so not listed there).
-_FORMAT_2_AGENT_FIELDS = {
+# The agent fields on 2026-12-24 outside config._ADDED_AGENT_FIELDS: those format 2 began with and those added before
+# this test whose dataclass default is what the code before them did. A field added from now on goes into
+# _ADDED_AGENT_FIELDS, not here.
+_UNLISTED_AGENT_FIELDS = {
     "sdpg": {"actor_generators", "batch_size", "critic_hidden_sizes", "critic_learning_rate", "discount",
              "dqda_clipping", "huber_threshold", "max_replay_size", "min_replay_size", "n_step", "network", "noise_dim",
              "noise_layer", "noise_mode", "normalization", "num_samples", "policy_hidden_sizes",
@@ -283,8 +284,9 @@ def test_every_added_agent_field_states_the_value_older_runs_ran_with(agent):
   from sdpg_control.experiments import config as experiment_config
   fields = {f.name for f in dataclasses.fields(agents.AGENTS[agent][1])}
   added = set(experiment_config._ADDED_AGENT_FIELDS.get(agent, {}))
-  assert fields == _FORMAT_2_AGENT_FIELDS[agent] | added, (
-      f"new {agent} fields without an entry in _ADDED_AGENT_FIELDS: {sorted(fields - _FORMAT_2_AGENT_FIELDS[agent] - added)}")
+  missing = sorted(fields - _UNLISTED_AGENT_FIELDS[agent] - added)
+  assert fields == _UNLISTED_AGENT_FIELDS[agent] | added, f"new {agent} fields without an entry in " \
+      f"_ADDED_AGENT_FIELDS: {missing}"
 
 
 def test_checkpoint_of_another_penalty_rule_is_refused(tmp_path):
