@@ -65,9 +65,9 @@ class SDPGConfig(Validated):
   chain's fixed target (docs/risk_tradeoff.md): s = 10 did not make the rare tail ten times faster (with
   noise_mode=add about as much as a 3.3 times larger learning rate; with concat nothing); with add, s = 100 put a
   tail under the samples within 1k updates (CVaR-0.1 -1.1 to 1.5 against the law's -9.10) and s = 1000 overshot it
-  (-5.9 to -30.6, the mean between -1.6 and 9.4 against 2.66), where ten times the learning rate did nothing: the samples' spread at
-  the start, not the step, is what s changes there; on the bootstrapped chain s = 100 ended at CVaR-0.1 -11.67
-  against the truth's -31.15 (add alone 15.03). Not measured in the learning benchmark."""
+  (-5.9 to -30.6, the mean between -1.6 and 9.4 against 2.66), where ten times the learning rate did nothing: the
+  samples' spread at the start, not the step, is what s changes there; on the bootstrapped chain s = 100 ended at
+  CVaR-0.1 -11.67 against the truth's -31.15 (add alone 15.03). Not measured in the learning benchmark."""
   normalization: str = setting("layernorm", Choice(NORMALIZATIONS))
   """"none" (authors' code) or "layernorm" after the critic's per-transition hidden layer (and the policy's layers
   with network="mlp"); the per-sample layer stays un-normalised, on the fast chunked head."""
