@@ -3,6 +3,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 import pytest
+import rlax
 
 import risk
 from agents.sdpg import SDPGBuilder, SDPGConfig, generate_return_samples
@@ -44,6 +45,66 @@ def test_loss_ignores_the_order_of_generated_samples():
   order = jnp.argsort(z, axis=-1)
   ranked = jnp.take_along_axis(g, order, axis=-1)
   assert bool(jnp.all(jnp.diff(ranked, axis=-1) < 0))  # targets far above: grad -tau_hat_i / n, steeper with rank
+
+
+def test_loss_at_levels_by_hand_and_against_rlax():
+  # z = (0, 1) at their own levels tau = (.25, .5) (not the ranks' 1/4, 3/4); one target 2; Huber zeta = 1.
+  # z=0: u = 2 >= 0, weight .25, Huber 1 * (2 - .5) = 1.5 -> .375;  z=1: u = 1, weight .5, Huber .5 -> .25
+  # (.375 + .25) / (n m = 2) = .3125; at the ranks' levels z=1 would weigh .75: (.375 + .375) / 2 = .375.
+  z, tau, target = jnp.array([[0.0, 1.0]]), jnp.array([[0.25, 0.5]]), jnp.array([[2.0]])
+  np.testing.assert_allclose(losses.quantile_huber_loss_at_levels(z, tau, target, 1.0)[0], 0.3125, rtol=1e-6)
+  np.testing.assert_allclose(losses.quantile_huber_loss(z, target, 1.0)[0], 0.375, rtol=1e-6)
+  # Any sizes: equal to rlax's loss (sum over the generated samples, mean over the targets) / n, gradient included.
+  key1, key2, key3 = jax.random.split(jax.random.PRNGKey(4), 3)
+  z = 3 * jax.random.normal(key1, (6, 51))
+  tau = losses.noise_levels(jax.random.normal(key2, (6, 51, 1)))
+  target = 3 * jax.random.normal(key3, (6, 40)) + 1
+  reference = lambda z: jnp.mean(jax.vmap(rlax.quantile_regression_loss, (0, 0, 0, None))(z, tau, target, 1.0)) / 51
+  fused = lambda z: jnp.mean(losses.quantile_huber_loss_at_levels(z, tau, target, 1.0))
+  np.testing.assert_allclose(fused(z), reference(z), rtol=1e-5)
+  np.testing.assert_allclose(jax.grad(fused)(z), jax.grad(reference)(z), rtol=1e-4, atol=1e-8)
+
+
+def test_rank_levels_pull_the_true_quantile_function_towards_the_middle_noise_levels_do_not():
+  # The return law U(0, 1) (m = 1000 targets on a grid) and a generator that already is its quantile function:
+  # z = F^-1(Phi(q)) = Phi(q). With zeta small the Huber loss is the check loss, whose gradient for one sample is
+  # (zeta / n) (F(z) - tau). At its own level tau = Phi(q) = F(z): 0, so the true law is a fixed point. At its rank's
+  # level: a sample at level u has rank 1 + (n - 1) u on average among n, so E[tau_hat | u] = 1/(2n) + (1 - 1/n) u and
+  # E[F(z) - tau_hat | u] = (u - 1/2) / n: for the samples below level 0.1 (mean level about .05) about
+  # (.05 - .5) / 11 = -.041 with n = 11: gradient descent raises the low tail (and lowers the high one).
+  n, zeta = 11, 1e-4
+  q = jax.random.normal(jax.random.PRNGKey(5), (1000, n, 1))
+  z = losses.noise_levels(q)                                                  # [B, n] = Phi(q)
+  target = jnp.broadcast_to((jnp.arange(1000) + 0.5) / 1000, (1000, 1000))
+  g_noise = jax.grad(lambda z: jnp.sum(losses.quantile_huber_loss_at_levels(z, z, target, zeta)))(z) * n / zeta
+  g_rank = jax.grad(lambda z: jnp.sum(losses.quantile_huber_loss(z, target, zeta)))(z) * n / zeta
+  low, high = z < 0.1, z > 0.9
+  assert float(jnp.max(jnp.abs(g_noise))) < 2e-3                              # the grid's F is exact to 1 / 2000
+  np.testing.assert_allclose(float(jnp.mean(g_rank[low])), (float(jnp.mean(z[low])) - 0.5) / n, atol=0.006)
+  np.testing.assert_allclose(float(jnp.mean(g_rank[high])), (float(jnp.mean(z[high])) - 0.5) / n, atol=0.006)
+  assert float(jnp.mean(g_rank[low])) < -0.03 and float(jnp.mean(g_rank[high])) > 0.03
+
+
+def test_critic_at_noise_levels_regresses_each_sample_at_its_own_noise_level():
+  spec = agent_testing.fake_spec()
+  config = SDPGConfig(**{**TINY.__dict__, "num_critics": 2, "quantile_levels": "noise"})
+  nets = networks_lib.make_networks(spec, config)
+  pp, cp = nets.policy_init(jax.random.PRNGKey(0)), nets.critic_init(jax.random.PRNGKey(1))
+  batch = agent_testing.random_transitions(spec, 8)
+  q_tm1, q_t = jax.random.normal(jax.random.PRNGKey(2), (2, 8, config.num_samples, 1))
+  loss, _ = losses.make_losses(nets, config, risk.parse("neutral")).critic(cp, cp, pp, batch, q_tm1, q_t)
+  z_t = nets.critic_apply(cp, batch.next_observation, nets.policy_apply(pp, batch.next_observation), q_t)
+  target = batch.reward[:, None] + batch.discount[:, None] * losses.clipped_target_samples(z_t, 2)
+  z_tm1 = losses.split_generators(nets.critic_apply(cp, batch.observation, batch.action, q_tm1), 2)
+  tau = jax.scipy.special.ndtr(q_tm1[..., 0])
+  expected = sum(jnp.mean(losses.quantile_huber_loss_at_levels(z_k, tau, target, 1.0)) for z_k in z_tm1)
+  np.testing.assert_allclose(loss, expected, rtol=1e-5)
+  ranked = sum(jnp.mean(losses.quantile_huber_loss(z_k, target, 1.0)) for z_k in z_tm1)
+  assert abs(float(loss) - float(ranked)) > 1e-4 * abs(float(ranked))
+  with pytest.raises(ValueError, match="noise_dim = 1 when quantile_levels = 'noise'"):
+    SDPGConfig(**{**TINY.__dict__, "quantile_levels": "noise", "noise_dim": 2})
+  with pytest.raises(ValueError, match="quantile_levels"):
+    SDPGConfig(**{**TINY.__dict__, "quantile_levels": "sorted"})
 
 
 @pytest.mark.parametrize("b, n, d, h", [(16, 51, 1, 64), (13, 7, 3, 20), (5, 9, 1, 12)])

@@ -12,6 +12,7 @@ NUM_CRITICS = (1, 2)
 NOISE_MODES = ("add", "concat")
 NORMALIZATIONS = ("none", "layernorm")
 ACTOR_GENERATORS = ("all", "first")
+QUANTILE_LEVELS = ("rank", "noise")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -68,6 +69,15 @@ class SDPGConfig(Validated):
   (-5.9 to -30.6, the mean between -1.6 and 9.4 against 2.66), where ten times the learning rate did nothing: the
   samples' spread at the start, not the step, is what s changes there; on the bootstrapped chain s = 100 ended at
   CVaR-0.1 -11.67 against the truth's -31.15 (add alone 15.03). Not measured in the learning benchmark."""
+  quantile_levels: str = setting("rank", Choice(QUANTILE_LEVELS))
+  """The level tau each generated sample is regressed at in the quantile Huber loss. "rank" (the paper, Equation
+  12): the i-th smallest of the n samples gets tau_hat_i = (2i - 1) / (2n). "noise": each sample gets the level of
+  its own noise, tau = Phi(q) (the normal CDF; IQN's sampled levels, Dabney et al. 2018). With random noise a
+  sample's rank is random given its q (E[tau_hat | Phi(q) = u] = 1 / (2n) + (1 - 1/n) u), so under "rank" the loss
+  is minimised by G(q) = F^-1(1 / (2n) + (1 - 1/n) Phi(q)), not the return law's quantile function F^-1(Phi(q)): the
+  generated law loses the mass below level 1/(2n) at each end and is pulled towards the middle (a penalty of
+  probability p keeps about p - 1/(2n) of it), where "noise" has F^-1(Phi(q)) as its minimiser. Needs
+  ``noise_dim = 1``; the loss no longer counts ranks."""
   normalization: str = setting("layernorm", Choice(NORMALIZATIONS))
   """"none" (authors' code) or "layernorm" after the critic's per-transition hidden layer (and the policy's layers
   with network="mlp"); the per-sample layer stays un-normalised, on the fast chunked head."""
@@ -112,7 +122,9 @@ class SDPGConfig(Validated):
       Relation(("target_drop", "num_samples"), lambda c: c.target_drop < c.num_samples,
                "num_samples > target_drop (each generator keeps at least one target sample)"),
       Relation(("noise_features", "noise_dim"), lambda c: c.noise_features == 0 or c.noise_dim == 1,
-               "noise_dim = 1 when noise_features > 0 (the cosine features embed one scalar quantile level)"),)
+               "noise_dim = 1 when noise_features > 0 (the cosine features embed one scalar quantile level)"),
+      Relation(("quantile_levels", "noise_dim"), lambda c: c.quantile_levels == "rank" or c.noise_dim == 1,
+               "noise_dim = 1 when quantile_levels = 'noise' (a sample's level is the CDF of its scalar noise)"),)
 
 
 PRESETS = {

@@ -32,9 +32,9 @@ def sample_quantile_huber_loss(z_tm1, z_target, huber_threshold: float = 1.0):
                                        huber_param=huber_threshold) / n
 
 
-def _quantile_huber_value_and_grad(z_tm1, z_target, huber_threshold):
+def _quantile_huber_at_levels(z_tm1, tau, z_target, huber_threshold):
+  """The loss [B] and its gradient d loss_b / d z_tm1 [B, n] at levels tau [B, n], in one pass over the pairs."""
   n = z_tm1.shape[-1]
-  tau = (2.0 * jax.lax.stop_gradient(measures.sample_ranks(z_tm1)) + 1.0) / (2.0 * n)  # tau_hat of each sample's rank
   u = z_target[:, None, :] - z_tm1[:, :, None]                              # [B, n, m]
   weight = jnp.where(u < 0.0, 1.0 - tau[..., None], tau[..., None])         # |tau - 1{u < 0}|
   abs_u = jnp.abs(u)
@@ -42,6 +42,12 @@ def _quantile_huber_value_and_grad(z_tm1, z_target, huber_threshold):
   loss = jnp.mean(jnp.mean(weight * huber, axis=-1), axis=-1)               # [B]
   grad = -jnp.mean(weight * jnp.clip(u, -huber_threshold, huber_threshold), axis=-1) / n  # d loss_b / d z_tm1
   return loss, grad
+
+
+def _quantile_huber_value_and_grad(z_tm1, z_target, huber_threshold):
+  n = z_tm1.shape[-1]
+  tau = (2.0 * jax.lax.stop_gradient(measures.sample_ranks(z_tm1)) + 1.0) / (2.0 * n)  # tau_hat of each sample's rank
+  return _quantile_huber_at_levels(z_tm1, tau, z_target, huber_threshold)
 
 
 @functools.partial(jax.custom_vjp, nondiff_argnums=(2,))
@@ -62,6 +68,33 @@ def _qh_bwd(huber_threshold, grad, g):
 
 
 quantile_huber_loss.defvjp(_quantile_huber_value_and_grad, _qh_bwd)  # forward: (loss, grad as residual)
+
+
+def noise_levels(q):
+  """q [B, n, 1] scalar generator noise -> each sample's own level tau = Phi(q) [B, n] (``quantile_levels="noise"``)."""
+  return jax.scipy.special.ndtr(q[..., 0])
+
+
+@functools.partial(jax.custom_vjp, nondiff_argnums=(3,))
+def quantile_huber_loss_at_levels(z_tm1, tau, z_target, huber_threshold: float = 1.0):
+  """The quantile Huber loss with each generated sample at its own level: z_tm1 [B, n], tau [B, n] in (0, 1),
+  z_target [B, m] -> [B], ``(1 / (n m)) sum_i sum_j |tau_i - 1{u_ij < 0}| L_zeta(u_ij)``, ``u_ij = z_target_j -
+  z_tm1_i`` (IQN's loss, Dabney et al. 2018, at the paper's 1/(n m) scale). With tau = Phi(q) of each sample's noise
+  its minimiser is the return law's quantile function ``G(q) = F^-1(Phi(q))``. Neither tau nor the targets get a
+  gradient. Equal to ``rlax.quantile_regression_loss`` / n (tested)."""
+  return _quantile_huber_at_levels(z_tm1, jax.lax.stop_gradient(tau), z_target, huber_threshold)[0]
+
+
+def _qhl_fwd(z_tm1, tau, z_target, huber_threshold):
+  return _quantile_huber_at_levels(z_tm1, jax.lax.stop_gradient(tau), z_target, huber_threshold)
+
+
+def _qhl_bwd(huber_threshold, grad, g):
+  del huber_threshold
+  return g[:, None] * grad, None, None
+
+
+quantile_huber_loss_at_levels.defvjp(_qhl_fwd, _qhl_bwd)
 
 
 def smoothed_target_action(a_t, eps_t, sigma: float, noise_clip: float):
@@ -123,11 +156,15 @@ def make_losses(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMe
     z_t = clipped_target_samples(z_t, config.num_critics, config.target_drop)  # [B, n] or [B, K (n - d)]
     target = jax.lax.stop_gradient(batch.reward[:, None] + batch.discount[:, None] * z_t)  # Bellman samples
     z_tm1 = networks.critic_apply(critic_params, batch.observation, batch.action, q_tm1)  # [B, K n]
+    if config.quantile_levels == "noise":
+      tau = noise_levels(q_tm1)                                                # [B, n], the same for every generator
+      loss_fn = lambda z: quantile_huber_loss_at_levels(z, tau, target, config.huber_threshold)
+    else:
+      loss_fn = lambda z: quantile_huber_loss(z, target, config.huber_threshold)
     if config.num_critics == 1:
-      losses = quantile_huber_loss(z_tm1, target, config.huber_threshold)
+      losses = loss_fn(z_tm1)
     else:  # every generator regresses on the same clipped target; their losses add
-      losses = sum(quantile_huber_loss(z_k, target, config.huber_threshold)
-                   for z_k in split_generators(z_tm1, config.num_critics))
+      losses = sum(loss_fn(z_k) for z_k in split_generators(z_tm1, config.num_critics))
     return jnp.mean(losses), {"z_mean": jnp.mean(z_tm1), "z_std": jnp.mean(jnp.std(z_tm1, axis=-1)),
                               "target_mean": jnp.mean(target)}
 
