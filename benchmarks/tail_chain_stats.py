@@ -137,6 +137,47 @@ def sample_fixed_point(chain: Chain, n_step: int, num_samples: int, kappa: float
   return np.sort(z)
 
 
+def generator_levels(u, num_samples: int, levels: str) -> np.ndarray:
+  """The level the loss regresses a generator's output at noise level u = Phi(q) at, on average: ``u`` itself
+  (``quantile_levels="noise"``) or, under the paper's rank levels, the mean of ``tau_hat`` over the rank such a
+  sample takes among n random ones, ``1/(2n) + (1 - 1/n) u`` (its rank is 1 + Binomial(n - 1, u))."""
+  u = np.asarray(u, np.float64)
+  if levels == "noise":
+    return u
+  if levels == "rank":
+    return 1.0 / (2 * num_samples) + (1.0 - 1.0 / num_samples) * u
+  raise ValueError(f"levels must be 'rank' or 'noise', got {levels!r}")
+
+
+def generator_fixed_point(chain: Chain, n_step: int, num_samples: int, levels: str, kappa: float = 0.0,
+                          bootstrap: bool = True, grid: int = 1000, iters: int = 5000, tol: float = 1e-6) -> np.ndarray:
+  """The law a flexible generator G(q) converges to on the chain: its quantile function at the grid's noise levels
+  u_k = (k + 1/2) / grid, [grid] ascending.
+
+  The loss's derivative is linear in the level, so the mixture over the ranks a sample at u takes is minimised by
+  the (Huber-)quantile of the target at the mean level (:func:`generator_levels`). Each step forms the target law
+  ``R + gamma^n Z`` (``bootstrap=False``: R alone, one step) and moves G(u_k) there, from G = the no-slip value,
+  until nothing moves by ``tol``. "noise" converges to the true law; "rank" to one that lacks the mass below level
+  1/(2n) at each end."""
+  r_values, r_probs = n_step_reward_law(chain, n_step)
+  keep = r_probs > 1e-15                                   # combinations of many slips: below float64's resolution
+  r_values, r_probs = r_values[keep], r_probs[keep] / r_probs[keep].sum()
+  u = (np.arange(grid) + 0.5) / grid
+  taus = generator_levels(u, num_samples, levels)
+  if not bootstrap:
+    return np.sort(huber_quantiles(r_values, r_probs, taus, kappa))
+  discount = chain.gamma ** n_step
+  z = np.full(grid, chain.frames * chain.reward / (1.0 - chain.gamma))
+  w = np.repeat(r_probs, grid) / grid
+  for _ in range(iters):
+    new = np.sort(huber_quantiles((r_values[:, None] + discount * z[None, :]).ravel(), w, taus, kappa))
+    done = np.max(np.abs(new - z)) < tol
+    z = new
+    if done:
+      break
+  return z
+
+
 def measure_key(spec: str) -> str:
   """A risk measure's column name in the fixed-point rows: ``cvar0.1`` -> ``cvar_0.1``, ``wang-0.75`` ->
   ``wang_-0.75``, ``neutral`` -> ``neutral`` (the name, then its parameter after an underscore)."""

@@ -120,3 +120,29 @@ def test_law_cvar_by_hand():
   assert chain_stats.law_cvar(values, probs, 0.15) == pytest.approx(-1.075 / 0.15)
   # alpha 0.005, inside the lowest atom: its value.
   assert chain_stats.law_cvar(values, probs, 0.005) == pytest.approx(-13.5)
+
+
+def test_a_generator_at_rank_levels_loses_the_tail_one_at_noise_levels_keeps_it():
+  # The mean level of a sample at noise level u among n: 1/(2n) + (1 - 1/n) u; n = 51, u = 0.5 -> 1/102 + 0.5 * 50/51
+  # = 0.5 (the middle stays), u = 0 -> 1/102.
+  assert chain_stats.generator_levels([0.0, 0.5], 51, "rank") == pytest.approx([1 / 102, 0.5])
+  assert chain_stats.generator_levels([0.25], 51, "noise") == pytest.approx([0.25])
+  with pytest.raises(ValueError, match="'rank' or 'noise'"):
+    chain_stats.generator_levels([0.5], 51, "sorted")
+  # The fixed target R: 0 with p = 0.02, else 10 (one frame of reward 10, slip reward 0). The grid's levels u_k =
+  # (k + 1/2) / 1000. Noise levels: G(u_k) = 0 iff u_k <= 0.02, k = 0..19: 20 of 1000, the law's 2%, mean 9.8.
+  # Rank levels: 0 iff 1/102 + (50/51) u_k <= 0.02, i.e. k + 1/2 <= (0.02 - 0.0098039) * 1000 * 51/50 = 10.4, k = 0..9:
+  # 10 of 1000 (about p - 1/(2n)), mean 9.9.
+  fixed = Chain(10.0, 0.0, 0.02, 1, 0.5)
+  noise = chain_stats.generator_fixed_point(fixed, 1, 51, "noise", bootstrap=False)
+  rank = chain_stats.generator_fixed_point(fixed, 1, 51, "rank", bootstrap=False)
+  assert int(np.sum(noise == 0.0)) == 20 and noise.mean() == pytest.approx(9.8)
+  assert int(np.sum(rank == 0.0)) == 10 and rank.mean() == pytest.approx(9.9)
+  # Bootstrapped, reward 1 or -9 with p = 0.3, gamma 0.5: the true mean (0.7 - 2.7) / 0.5 = -4. At noise levels the
+  # generator's fixed point is the true law (its mean to the grid's precision); at n = 2's rank levels (0.25 + u / 2)
+  # it is squeezed into the law's middle half: mean above -1, nothing below -8.33 where the true law reaches -17.7.
+  chain = Chain(1.0, -9.0, 0.3, 1, 0.5)
+  noise = chain_stats.generator_fixed_point(chain, 1, 2, "noise")
+  rank = chain_stats.generator_fixed_point(chain, 1, 2, "rank")
+  assert noise.mean() == pytest.approx(-4.0, abs=0.01) and noise.min() < -17.0
+  assert rank.mean() > -1.0 and rank.min() > -8.5
