@@ -7,7 +7,10 @@ SDPG's critic puts its n samples at the quantile levels of their ranks, ``tau_i 
 quantile (Huber) loss moves each to the quantile of its target at that level. A slip whose probability within one
 n-step transition is below the lowest level, ``1 / (2n)``, is then invisible: the target's lowest quantile is the
 no-slip value, the critic stays a point there, and so it stays (the projected operator is a contraction, so that
-point is its only fixed point; Dabney et al. 2018). On the steep cliff's one-state chain of a mass held at x
+point is its only fixed point; Dabney et al. 2018). This is the paper's rank levels (``quantile_levels=rank``) seen
+as n samples at fixed levels; ``benchmarks/generator_fixed_point.py`` follows a generator of random noise under
+either level rule, and with ``quantile_levels=noise`` the blind spot is gone. On the steep cliff's one-state chain of
+a mass held at x
 (``tail_chain_stats.chain_at``; the recipe's discount 0.99 per agent step, ``--action_repeat`` frames per agent step:
 the recipe's 1 by default, 2 for the results made before 2026-12-22) this prints, per hold, n-step and sample
 count, the slip probability per transition against 1 / (2n), the fixed point's mean and ``--measures`` (CVaR-0.1

@@ -110,6 +110,45 @@ def cpw(u, eta):
   return _interior(u, lambda x: _cpw_inverse(x, eta))
 
 
+# IQN's form of each distortion, ``beta = g^{-1}``: the level ``beta(tau)`` at which a sampled ``tau ~ U[0, 1]`` reads
+# the quantile function, so that ``E_g[Z] = E_tau[F^{-1}(beta(tau))]`` (for a generator of the return law's quantile
+# function this is a Monte-Carlo estimate with every sample in the part of the law the measure weighs). ``param`` may
+# be a traced array (one level per example) for cvar, var, wang and pow.
+
+
+def identity_levels(tau, _=None):
+  """Neutral: ``beta(tau) = tau``."""
+  return tau
+
+
+def cvar_levels(tau, alpha):
+  """CVaR_alpha: ``beta(tau) = alpha tau``, uniform on the lowest ``alpha`` of the levels."""
+  return alpha * tau
+
+
+def var_levels(tau, alpha):
+  """VaR_alpha: every level at ``alpha`` (the step ``g`` has no inverse; its measure is the quantile at alpha)."""
+  return jnp.zeros_like(tau) + alpha
+
+
+def wang_levels(tau, eta):
+  """Wang(eta): ``beta(tau) = Phi(Phi^{-1}(tau) + eta)``."""
+  return norm.cdf(norm.ppf(tau) + eta)
+
+
+def pow_levels(tau, eta):
+  """Pow(eta): ``beta(tau) = 1 - (1 - tau)**(1 / (1 + |eta|))`` for ``eta < 0``, ``tau**(1 / (1 + eta))`` for
+  ``eta >= 0``."""
+  averse = 1.0 - jnp.power(jnp.clip(1.0 - tau, 0.0, 1.0), 1.0 / (1.0 + jnp.abs(eta)))
+  seeking = jnp.power(jnp.clip(tau, 0.0, 1.0), 1.0 / (1.0 + jnp.maximum(eta, 0.0)))
+  return jnp.where(eta < 0, averse, seeking)
+
+
+def cpw_levels(tau, eta):
+  """CPW(eta): ``beta`` = :func:`cpw_weighting`."""
+  return cpw_weighting(tau, eta)
+
+
 def level_weights(n: int, g, dtype=jnp.float32):
   """Weights ``w_i = g(i/n) - g((i-1)/n)``, i = 1..n, that ``g`` puts on n sorted values: shape [n]."""
   u = jnp.arange(n + 1, dtype=dtype) / n

@@ -18,20 +18,22 @@ class _Kind(NamedTuple):
   averse: Callable[[float], bool]           # is this setting risk-averse?
   distortion: Optional[Callable] = None     # g(u, param) for the distorted expectations
   summary: str = ""
+  levels: Optional[Callable] = None         # IQN's beta(tau, param) = g^{-1}: the level a sampled tau reads
 
 
 _KINDS = {
-    "neutral": _Kind(None, lambda _: True, "no number", lambda _: False, lambda u, _: u, "the mean"),
+    "neutral": _Kind(None, lambda _: True, "no number", lambda _: False, lambda u, _: u, "the mean",
+                     distortions.identity_levels),
     "cvar": _Kind("alpha", lambda a: 0.0 < a <= 1.0, "0 < alpha <= 1", lambda a: a < 1.0, distortions.cvar,
-                  "mean of the lowest alpha fraction"),
+                  "mean of the lowest alpha fraction", distortions.cvar_levels),
     "var": _Kind("alpha", lambda a: 0.0 < a < 1.0, "0 < alpha < 1", lambda a: True, distortions.var,
-                 "the lower alpha-quantile"),
+                 "the lower alpha-quantile", distortions.var_levels),
     "wang": _Kind("eta", lambda e: True, "any real eta (< 0 risk-averse)", lambda e: e < 0, distortions.wang,
-                  "Wang distortion"),
+                  "Wang distortion", distortions.wang_levels),
     "pow": _Kind("eta", lambda e: True, "any real eta (< 0 risk-averse)", lambda e: e < 0, distortions.pow_,
-                 "power distortion"),
+                 "power distortion", distortions.pow_levels),
     "cpw": _Kind("eta", lambda e: 0.28 <= e <= 1.0, "0.28 <= eta <= 1 (0.71 usual)", lambda e: False,
-                 distortions.cpw, "cumulative probability weighting"),
+                 distortions.cpw, "cumulative probability weighting", distortions.cpw_levels),
     "meanstd": _Kind("lambda", lambda l: l >= 0.0, "lambda >= 0", lambda l: l > 0, None, "mean - lambda * std"),
     "meanvar": _Kind("lambda", lambda l: l >= 0.0, "lambda >= 0", lambda l: l > 0, None, "mean - lambda * variance"),
     "semidev": _Kind("lambda", lambda l: l >= 0.0, "lambda >= 0", lambda l: l > 0, None,
@@ -99,6 +101,21 @@ class RiskMeasure:
     """The measure of a categorical distribution ``probs[..., K]`` on ascending ``atoms[K]`` -> ``[...]``."""
     probs = measures.as_float(probs)
     return _from_categorical(self, probs, jnp.asarray(atoms, probs.dtype))
+
+  @property
+  def has_sampled_levels(self) -> bool:
+    """True for the distorted expectations (neutral, cvar, var, wang, pow, cpw), which :meth:`sampled_levels` can
+    read from sampled levels; False for the moment measures (meanstd, meanvar, semidev, entropic)."""
+    return _KINDS[self.name].levels is not None
+
+  def sampled_levels(self, tau):
+    """IQN's distorted levels ``beta(tau)`` of uniform levels ``tau[...]`` (``beta = g^{-1}``): the measure is
+    ``E_tau[F^{-1}(beta(tau))]``, so a generator of the quantile function read at them averages to the measure."""
+    kind = _KINDS[self.name]
+    if kind.levels is None:
+      raise ValueError(f"risk measure {self} is not a distorted expectation, so it has no sampled levels; those "
+                       f"that have: {', '.join(k for k, v in _KINDS.items() if v.levels is not None)}")
+    return kind.levels(jnp.asarray(tau), self.param)
 
   def _moment(self, values, probs):
     p = self.param
@@ -219,6 +236,14 @@ class RiskRange:
     g = _KINDS[self.name].distortion
     flat = jax.vmap(lambda zb, lb: measures.distorted_from_samples(zb, functools.partial(_apply, g, lb)))
     return flat(z.reshape((-1, z.shape[-1])), level.reshape(-1)).reshape(z.shape[:-1])
+
+  has_sampled_levels = True
+
+  def sampled_levels(self, tau, level):
+    """:meth:`RiskMeasure.sampled_levels` at ``level[...]``, one per row of ``tau[..., N]`` -> ``[..., N]``."""
+    tau = jnp.asarray(tau)
+    level = jnp.broadcast_to(jnp.asarray(level, tau.dtype), tau.shape[:-1])[..., None]
+    return _KINDS[self.name].levels(tau, level)
 
   def from_categorical(self, probs, atoms, level):
     """The measure at ``level[...]`` of ``probs[..., K]`` on ascending ``atoms[K]`` -> ``[...]``."""

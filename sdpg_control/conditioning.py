@@ -135,6 +135,13 @@ def risk_of_samples(measure, z, observation):
   return measure.from_samples(z)
 
 
+def sampled_levels_of(measure, tau, observation):
+  """IQN's distorted levels of uniform levels tau [B, N]: a fixed measure's, or each row's own level's -> [B, N]."""
+  if is_conditioned(measure):
+    return measure.sampled_levels(tau, level_of(measure, observation))
+  return measure.sampled_levels(tau)
+
+
 def risk_of_categorical(measure, probs, atoms, observation):
   """The risk measure of probs [..., K] on atoms [K] at observation [..., O(+1)] -> [...]."""
   if is_conditioned(measure):

@@ -28,8 +28,8 @@ AGENT_CONFIGS = {
 }
 
 
-def trained_action(agent: str, risk_spec: str, seed: int = 0) -> float:
-  config = dataclasses.replace(agents.PRESETS[agent]["control"], **AGENT_CONFIGS[agent])
+def trained_action(agent: str, risk_spec: str, seed: int = 0, **overrides) -> float:
+  config = dataclasses.replace(agents.PRESETS[agent]["control"], **{**AGENT_CONFIGS[agent], **overrides})
   builder = agents.make_builder(agent, config)
   spec = bandit.bandit_spec()
   data = bandit.bandit_transitions(4096, seed)
@@ -62,6 +62,13 @@ def test_neutral_gambles_and_cvar_plays_safe(agent):
 @pytest.mark.parametrize("agent", ["sdpg", "d4pg"])
 def test_neutral_gambles_and_cvar_plays_safe_more_seeds(agent, seed):
   _check(agent, seed)
+
+
+def test_sdpg_at_noise_levels_plays_safe_through_its_distorted_levels():
+  # The generator regressed at its noise's levels (quantile_levels=noise) and the CVaR actor reading it at the
+  # lowest tenth of the levels only (actor_levels=distorted: all 51 samples there, not about 5): the safe action.
+  averse = trained_action("sdpg", "cvar0.1", 0, quantile_levels="noise", actor_levels="distorted")
+  assert averse < -0.9, averse
 
 
 def conditioned_actions(agent: str, levels, seed: int = 0, feature_scale: str = "linear"):

@@ -285,3 +285,45 @@ def test_sort_samples_places_each_sample_at_its_rank_as_a_sort_does():
   np.testing.assert_array_equal(risk.measures.sort_samples(y), np.sort(y, axis=-1))
   assert np.isnan(risk.measures.sort_samples(jnp.array([[1.0, jnp.nan, 0.0], [1.0, 2.0, 0.0]]))[0]).all()
   np.testing.assert_array_equal(risk.measures.sort_samples(jnp.array([[1.0, 2.0, 0.0]])), [[0.0, 1.0, 2.0]])
+
+
+@pytest.mark.parametrize("spec, tau, expected", [
+    ("neutral", 0.5, 0.5),
+    ("cvar0.1", 0.5, 0.05),                       # alpha tau
+    ("var0.3", 0.9, 0.3),                         # every level at alpha
+    ("wang-0.75", 0.5, 0.226627),                 # Phi(Phi^-1(.5) - .75) = Phi(-.75) = .226627
+    ("pow-2", 0.5, 0.206299),                     # 1 - (1 - .5)^(1/3) = 1 - .793701 = .206299
+    ("pow1", 0.25, 0.5),                          # .25^(1/2)
+    ("cpw0.71", 0.5, 0.5 ** 0.71 / (2 * 0.5 ** 0.71) ** (1 / 0.71)),  # beta(.5) = .5^eta / (2 .5^eta)^(1/eta)
+])
+def test_sampled_levels_by_hand(spec, tau, expected):
+  assert float(risk.parse(spec).sampled_levels(jnp.float32(tau))) == pytest.approx(expected, rel=1e-5)
+
+
+@pytest.mark.parametrize("spec", ["cvar0.1", "cvar0.7", "wang-0.75", "wang0.5", "pow-2", "pow1.5", "cpw0.71"])
+def test_sampled_levels_invert_the_distortion(spec):
+  # beta = g^-1: g(beta(tau)) = tau on the interior of the levels that beta reaches.
+  measure = risk.parse(spec)
+  tau = jnp.linspace(0.01, 0.99, 99)
+  np.testing.assert_allclose(measure._g(measure.sampled_levels(tau)), tau, atol=2e-5)
+
+
+@pytest.mark.parametrize("spec, expected", [
+    # CVaR-0.1 of N(0, 1): -phi(Phi^-1(.1)) / .1 = -phi(-1.28155) / .1 = -.175498 / .1 = -1.75498
+    ("cvar0.1", -1.75498),
+    # Wang(eta) of N(0, 1) is its mean shifted by eta: the quantile function Phi^-1(Phi(x + eta)) = x + eta.
+    ("wang-0.75", -0.75),
+])
+def test_the_quantile_function_at_sampled_levels_averages_to_the_measure(spec, expected):
+  tau = (jnp.arange(200000) + 0.5) / 200000
+  levels = risk.parse(spec).sampled_levels(tau)
+  assert float(jnp.mean(norm.ppf(levels))) == pytest.approx(expected, abs=2e-3)
+
+
+def test_sampled_levels_per_example_and_where_there_are_none():
+  tau = jnp.array([[0.5, 1.0], [0.5, 1.0]])
+  np.testing.assert_allclose(risk.parse("cvar:0.05..1").sampled_levels(tau, jnp.array([0.1, 0.5])),
+                             [[0.05, 0.1], [0.25, 0.5]], rtol=1e-6)
+  assert risk.parse("cvar0.1").has_sampled_levels and not risk.parse("meanstd0.5").has_sampled_levels
+  with pytest.raises(ValueError, match="meanstd0.5 is not a distorted expectation"):
+    risk.parse("meanstd0.5").sampled_levels(tau)

@@ -107,6 +107,44 @@ def test_critic_at_noise_levels_regresses_each_sample_at_its_own_noise_level():
     SDPGConfig(**{**TINY.__dict__, "quantile_levels": "sorted"})
 
 
+@pytest.mark.parametrize("dqda_clipping", [None, 1.0])
+def test_actor_at_distorted_levels_reads_the_generator_at_the_measures_levels(dqda_clipping):
+  spec = agent_testing.fake_spec()
+  config = SDPGConfig(**{**TINY.__dict__, "quantile_levels": "noise", "actor_levels": "distorted",
+                         "dqda_clipping": dqda_clipping, "pre_tanh_penalty": 0.0})
+  nets = networks_lib.make_networks(spec, config)
+  pp, cp = nets.policy_init(jax.random.PRNGKey(0)), nets.critic_init(jax.random.PRNGKey(1))
+  o = agent_testing.random_transitions(spec, 8).observation
+  q = jax.random.normal(jax.random.PRNGKey(2), (8, config.num_samples, 1))
+  # CVaR-0.1: q' = Phi^-1(0.1 Phi(q)); q = 0 -> Phi^-1(0.05) = -1.6449, every q' below Phi^-1(0.1) = -1.2816.
+  q_cvar = losses.distorted_noise(risk.parse("cvar0.1"), q, o)
+  assert float(losses.distorted_noise(risk.parse("cvar0.1"), jnp.zeros((1, 1, 1)), o[:1])[0, 0, 0]) == \
+      pytest.approx(-1.64485, abs=1e-4)
+  assert float(jnp.max(q_cvar)) < -1.2815
+  # Wang(eta): the level shift is a shift of the noise, q' = q + eta (to the level clip's precision).
+  np.testing.assert_allclose(losses.distorted_noise(risk.parse("wang-0.75"), q, o), q - 0.75, atol=2e-4)
+  loss, aux = losses.make_losses(nets, config, risk.parse("cvar0.1")).actor(pp, cp, o, q)
+  a = nets.policy_apply(pp, o)
+  rho = lambda a: jnp.mean(nets.critic_apply(cp, o, a, q_cvar), axis=-1)       # [B]: the mean at the tail's noise
+  np.testing.assert_allclose(aux["q_risk"], jnp.mean(rho(a)), rtol=1e-5)
+  np.testing.assert_allclose(aux["q_mean"], aux["q_risk"], rtol=1e-5)
+  # Its policy gradient is the DPG chain rule through rho (dqda_clipping 1.0: each row's dqda clipped to norm 1).
+  dqda = jax.grad(lambda a: jnp.sum(rho(a)))(a)
+  if dqda_clipping is not None:
+    dqda = dqda * jnp.minimum(1.0, dqda_clipping / jnp.linalg.norm(dqda, axis=-1, keepdims=True))
+  expected = jax.grad(lambda p: -jnp.mean(jnp.sum(nets.policy_apply(p, o) * jax.lax.stop_gradient(dqda), -1)))(pp)
+  got = jax.grad(lambda p: losses.make_losses(nets, config, risk.parse("cvar0.1")).actor(p, cp, o, q)[0])(pp)
+  for name in got:
+    for leaf in got[name]:
+      np.testing.assert_allclose(got[name][leaf], expected[name][leaf], rtol=1e-4, atol=1e-7, err_msg=name)
+  risk_grad, _ = losses.make_losses(nets, config, risk.parse("cvar0.1")).action_gradients(pp, cp, o, q)
+  np.testing.assert_allclose(risk_grad, jax.grad(lambda a: jnp.sum(rho(a)))(a), rtol=1e-5, atol=1e-7)
+  with pytest.raises(ValueError, match="needs a distorted expectation as the risk measure.*meanstd0.5"):
+    losses.make_losses(nets, config, risk.parse("meanstd0.5"))
+  with pytest.raises(ValueError, match="quantile_levels = 'noise' when actor_levels = 'distorted'"):
+    SDPGConfig(**{**TINY.__dict__, "actor_levels": "distorted"})
+
+
 @pytest.mark.parametrize("b, n, d, h", [(16, 51, 1, 64), (13, 7, 3, 20), (5, 9, 1, 12)])
 def test_chunked_head_equals_autodiff_reference_values_and_gradients(b, n, d, h):
   # 16 = two chunks of 8; 13 and 5 are not multiples of the chunk (padded rows must not leak into values or grads).

@@ -13,6 +13,7 @@ NOISE_MODES = ("add", "concat")
 NORMALIZATIONS = ("none", "layernorm")
 ACTOR_GENERATORS = ("all", "first")
 QUANTILE_LEVELS = ("rank", "noise")
+ACTOR_LEVELS = ("samples", "distorted")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -78,6 +79,14 @@ class SDPGConfig(Validated):
   generated law loses the mass below level 1/(2n) at each end and is pulled towards the middle (a penalty of
   probability p keeps about p - 1/(2n) of it), where "noise" has F^-1(Phi(q)) as its minimiser. Needs
   ``noise_dim = 1``; the loss no longer counts ranks."""
+  actor_levels: str = setting("samples", Choice(ACTOR_LEVELS))
+  """How the actor reads its risk measure rho. "samples" (the paper): rho of the n samples at standard-normal noise,
+  weighted by rank (CVaR-0.1 of 51 samples rests on about 5). "distorted": with ``quantile_levels = "noise"`` the
+  generator is the return law's quantile function of Phi(q), so the actor draws its noise at IQN's distorted
+  levels, q' = Phi^-1(beta(Phi(q))) with beta = g^-1 of the measure (CVaR-alpha: alpha Phi(q)), and rho is the mean
+  of the n samples there: all n lie where the measure weighs (for CVaR-0.1, 51 samples in the lowest tenth).
+  Needs a distorted expectation (neutral, cvar, var, wang, pow, cpw); the actor's ``q_mean`` in learner.csv is
+  then rho's estimate too (no sample is drawn at the undistorted levels)."""
   normalization: str = setting("layernorm", Choice(NORMALIZATIONS))
   """"none" (authors' code) or "layernorm" after the critic's per-transition hidden layer (and the policy's layers
   with network="mlp"); the per-sample layer stays un-normalised, on the fast chunked head."""
@@ -124,7 +133,11 @@ class SDPGConfig(Validated):
       Relation(("noise_features", "noise_dim"), lambda c: c.noise_features == 0 or c.noise_dim == 1,
                "noise_dim = 1 when noise_features > 0 (the cosine features embed one scalar quantile level)"),
       Relation(("quantile_levels", "noise_dim"), lambda c: c.quantile_levels == "rank" or c.noise_dim == 1,
-               "noise_dim = 1 when quantile_levels = 'noise' (a sample's level is the CDF of its scalar noise)"),)
+               "noise_dim = 1 when quantile_levels = 'noise' (a sample's level is the CDF of its scalar noise)"),
+      Relation(("actor_levels", "quantile_levels"),
+               lambda c: c.actor_levels == "samples" or c.quantile_levels == "noise",
+               "quantile_levels = 'noise' when actor_levels = 'distorted' (only then is G(q) the quantile function "
+               "of Phi(q))"),)
 
 
 PRESETS = {

@@ -134,15 +134,38 @@ def actor_critic(networks: SDPGNetworks, config: SDPGConfig) -> Callable:
   return networks.critic_first_apply if config.actor_generators == "first" else networks.critic_apply
 
 
-def _risk_and_mean(critic_apply, risk_measure, critic_params, o, a, q):
-  """rho(G(q | o, a)) [B] and, as an aux output, the mean of the samples."""
-  z = critic_apply(critic_params, o, a, q)
-  return conditioning.risk_of_samples(risk_measure, z, o), jnp.mean(z)
+LEVEL_CLIP = 1e-6   # distorted levels are kept in [1e-6, 1 - 1e-6] before Phi^-1 (|q'| <= 4.75)
+
+
+def distorted_noise(risk_measure, q, o):
+  """q [B, n, 1] standard-normal noise -> q' = Phi^-1(beta(Phi(q))) [B, n, 1], the noise at IQN's distorted levels of
+  the measure (each row at its own level for a conditioned actor, read from o [B, O + 1])."""
+  tau = conditioning.sampled_levels_of(risk_measure, noise_levels(q), o)
+  return jax.scipy.special.ndtri(jnp.clip(tau, LEVEL_CLIP, 1.0 - LEVEL_CLIP))[..., None]
+
+
+def actor_objective(critic_apply, risk_measure, actor_levels: str):
+  """``(critic_params, o [B, O], a [B, A], q [B, n, d]) -> (rho [B], aux)``: the actor's risk estimate per
+  transition and, as an aux output, the mean of the samples read (``actor_levels="distorted"``: at the distorted
+  noise, so the mean of those samples is rho's estimate itself)."""
+  def objective(critic_params, o, a, q):
+    if actor_levels == "distorted":
+      z = critic_apply(critic_params, o, a, distorted_noise(risk_measure, q, o))
+      rho = jnp.mean(z, axis=-1)
+    else:
+      z = critic_apply(critic_params, o, a, q)
+      rho = conditioning.risk_of_samples(risk_measure, z, o)
+    return rho, jnp.mean(z)
+  return objective
 
 
 def make_losses(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMeasure) -> SDPGLosses:
   """Batched losses closing over the networks, the sample count and the actor's risk measure."""
   actor_apply = actor_critic(networks, config)
+  if config.actor_levels == "distorted" and not risk_measure.has_sampled_levels:
+    raise ValueError(f"actor_levels='distorted' needs a distorted expectation as the risk measure (neutral, cvar, var, "
+                     f"wang, pow, cpw), got {risk_measure}; use actor_levels='samples' for it")
+  objective = actor_objective(actor_apply, risk_measure, config.actor_levels)
 
   def critic(critic_params, target_critic_params, target_policy_params, batch: types.Transition, q_tm1, q_t,
              eps_t=None):
@@ -173,15 +196,14 @@ def make_losses(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMe
     u = networks.policy_pre_tanh(policy_params, o_tm1)
     a = jnp.tanh(u)
     if config.dqda_clipping is None:
-      z = actor_apply(critic_params, o_tm1, a, q)
-      q_risk = conditioning.risk_of_samples(risk_measure, z, o_tm1)
-      losses, q_mean = -q_risk, jnp.mean(z)
+      q_risk, q_mean = objective(critic_params, o_tm1, a, q)
+      losses = -q_risk
     else:
       # The same gradient through rlax's DPG loss, with each transition's d rho / d a clipped to an L2 norm first.
       # The critic is read at a stop-gradiented action: the DPG loss stops the gradient through dqda anyway, but
       # autodiff still ran the outer backward through the inner one (the generator heads' backward loops again).
-      q_risk, vjp, q_mean = jax.vjp(lambda a: _risk_and_mean(actor_apply, risk_measure, critic_params, o_tm1, a, q),
-                                    jax.lax.stop_gradient(a), has_aux=True)
+      q_risk, vjp, q_mean = jax.vjp(lambda a: objective(critic_params, o_tm1, a, q), jax.lax.stop_gradient(a),
+                                    has_aux=True)
       dqda = vjp(jnp.ones_like(q_risk))[0]                                   # [B, A]: rows are independent
       losses = jnp.sum(jax.vmap(rlax.dpg_loss, in_axes=(0, 0, None))(a, dqda, config.dqda_clipping), axis=-1)
     if config.pre_tanh_penalty > 0.0:
@@ -192,7 +214,7 @@ def make_losses(networks: SDPGNetworks, config: SDPGConfig, risk_measure: RiskMe
   def action_gradients(policy_params, critic_params, o_tm1, q):
     a = networks.policy_apply(policy_params, o_tm1)
     z_of = lambda a: actor_apply(critic_params, o_tm1, a, q)                        # [B, n]; rows independent
-    risk_grad = jax.grad(lambda a: jnp.sum(conditioning.risk_of_samples(risk_measure, z_of(a), o_tm1)))(a)
+    risk_grad = jax.grad(lambda a: jnp.sum(objective(critic_params, o_tm1, a, q)[0]))(a)
     mean_grad = jax.grad(lambda a: jnp.sum(jnp.mean(z_of(a), axis=-1)))(a)
     return risk_grad, mean_grad
 

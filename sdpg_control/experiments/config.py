@@ -191,7 +191,7 @@ _FORMAT_1_AGENT_DEFAULTS = {"pre_tanh_penalty": 0.0, "pre_tanh_bound": 3.0}
 # (``saved_agent_config``); list every new field anyway (tests/test_launch.py lists the fields that need no entry).
 _ADDED_AGENT_FIELDS = {"sdpg": {"action_layer": 2, "target_policy_noise": 0.0, "target_noise_clip": 0.5,
                                 "num_critics": 1, "policy_delay": 1, "noise_features": 0, "value_scale": 1.0,
-                                "quantile_levels": "rank"},
+                                "quantile_levels": "rank", "actor_levels": "samples"},
                        "d4pg": {"policy_delay": 1}}
 
 
