@@ -145,6 +145,16 @@ def test_actor_at_distorted_levels_reads_the_generator_at_the_measures_levels(dq
     SDPGConfig(**{**TINY.__dict__, "actor_levels": "distorted"})
 
 
+def test_distorted_noise_of_a_conditioned_actor_takes_each_rows_level():
+  # cvar:0.05..1 fed linearly: the observation's last component -1 is level 0.05, +1 is level 1. At q = 0 (level
+  # 0.5): Phi^-1(0.05 * 0.5) = Phi^-1(0.025) = -1.95996, and Phi^-1(1 * 0.5) = 0.
+  from sdpg_control import conditioning
+  measure = conditioning.encoded(risk.parse("cvar:0.05..1"))
+  o = jnp.array([[0.3, -1.0], [0.3, 1.0]])
+  q = losses.distorted_noise(measure, jnp.zeros((2, 3, 1)), o)
+  np.testing.assert_allclose(q[..., 0], [[-1.95996] * 3, [0.0] * 3], atol=1e-4)
+
+
 @pytest.mark.parametrize("b, n, d, h", [(16, 51, 1, 64), (13, 7, 3, 20), (5, 9, 1, 12)])
 def test_chunked_head_equals_autodiff_reference_values_and_gradients(b, n, d, h):
   # 16 = two chunks of 8; 13 and 5 are not multiples of the chunk (padded rows must not leak into values or grads).

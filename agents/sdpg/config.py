@@ -69,7 +69,9 @@ class SDPGConfig(Validated):
   tail under the samples within 1k updates (CVaR-0.1 -1.1 to 1.5 against the law's -9.10) and s = 1000 overshot it
   (-5.9 to -30.6, the mean between -1.6 and 9.4 against 2.66), where ten times the learning rate did nothing: the
   samples' spread at the start, not the step, is what s changes there; on the bootstrapped chain s = 100 ended at
-  CVaR-0.1 -11.67 against the truth's -31.15 (add alone 15.03). Not measured in the learning benchmark."""
+  CVaR-0.1 -11.67 against the truth's -31.15 (add alone 15.03). The wide start reaches the tail, and the paper's
+  rank levels pull the samples back out of it (``quantile_levels``): with noise levels add reaches the truth with
+  s = 1 (-32.55) and with s = 100 (-28.25). Not measured in the learning benchmark."""
   quantile_levels: str = setting("rank", Choice(QUANTILE_LEVELS))
   """The level tau each generated sample is regressed at in the quantile Huber loss. "rank" (the paper, Equation
   12): the i-th smallest of the n samples gets tau_hat_i = (2i - 1) / (2n). "noise": each sample gets the level of
