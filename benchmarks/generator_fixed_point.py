@@ -10,7 +10,10 @@ chain (``reward:p:penalty`` per frame, as ``tail_chain.py --chains``), level rul
 law G converges to (``tail_chain_stats.generator_fixed_point``: its quantile function on ``--grid`` levels) as mean /
 CVaR-0.1, on the fixed target (the n-step reward's law: ``tail_chain.py --bootstrap=false``) and bootstrapped (the
 distributional Bellman fixed point, the Huber threshold 0 only: the threshold's bisection over the target's
-``V x grid`` atoms is too slow), beside the truth. No network, no learning: what the loss itself asks for.
+``V x grid`` atoms is too slow), beside the truth. No network, no learning: what the loss itself asks for. The grid's
+quantile projection adds up over the effective horizon (1 / (1 - gamma^n) steps: about 10.5 at 10-step targets, where
+1000 levels put the noise rule's bootstrapped mean within 0.1 of the truth's; tests/test_tail_chain.py has a
+100-step case).
 """
 import json
 import os

@@ -146,3 +146,28 @@ def test_a_generator_at_rank_levels_loses_the_tail_one_at_noise_levels_keeps_it(
   rank = chain_stats.generator_fixed_point(chain, 1, 2, "rank")
   assert noise.mean() == pytest.approx(-4.0, abs=0.01) and noise.min() < -17.0
   assert rank.mean() > -1.0 and rank.min() > -8.5
+
+
+def test_generator_fixed_point_command_writes_both_level_rules(tmp_path):
+  # The fixed target of one frame: 1, or -9 with p = 0.2. Noise levels on a grid of 1000: G = -9 on the levels up to
+  # 0.2 (200 of them): mean 0.2 * -9 + 0.8 * 1 = -1, CVaR-0.1 -9 (the truth). Two samples' rank levels 0.25 + u / 2
+  # never go below 0.25 > 0.2, so G = 1 everywhere: mean and CVaR-0.1 both 1. Bootstrapped (gamma 0.99, 1-step) the
+  # truth's mean is -1 / (1 - 0.99) = -100; the rank levels stay blind, G = 1 / (1 - 0.99) = 100, and the noise
+  # levels' fixed point is the truth's up to the grid's quantile projection, whose error adds up over the horizon of
+  # 100 steps (measured: -87.96 on 100 levels, -98.15 on 1000, -99.45 on 4000).
+  import json
+  import os
+  import subprocess
+  import sys
+  root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+  out = tmp_path / "fixed_point.json"
+  subprocess.run([sys.executable, os.path.join(root, "benchmarks", "generator_fixed_point.py"), "--chains=1:0.2:-9",
+                  "--n_step=1", "--num_samples=2", "--kappas=0", "--grid=1000", "--episodes=2000", f"--out={out}"],
+                 check=True, capture_output=True, text=True, timeout=300)
+  rows = {(r["bootstrap"], r["levels"]): r for r in json.loads(out.read_text())["rows"]}
+  assert rows[False, "noise"]["mean"] == pytest.approx(-1.0) and rows[False, "noise"]["cvar_0.1"] == pytest.approx(-9.0)
+  assert rows[False, "rank"]["mean"] == pytest.approx(1.0) and rows[False, "rank"]["cvar_0.1"] == pytest.approx(1.0)
+  assert rows[False, "noise"]["true_mean"] == pytest.approx(-1.0)
+  assert rows[True, "noise"]["mean"] == pytest.approx(-98.15, abs=0.01)
+  assert rows[True, "rank"]["mean"] == pytest.approx(100.0) and rows[True, "rank"]["cvar_0.1"] == pytest.approx(100.0)
+  assert (tmp_path / "fixed_point.md").exists()
