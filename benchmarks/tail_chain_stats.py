@@ -123,11 +123,16 @@ def sample_fixed_point(chain: Chain, n_step: int, num_samples: int, kappa: float
   current samples) and moves each sample to the (Huber-)quantile of that law at its level (the minimiser of the
   loss), iterated from ``z0`` (default: every sample at the no-slip value) until no sample moves by ``tol``."""
   r_values, r_probs = n_step_reward_law(chain, n_step)
-  discount = chain.gamma ** n_step
   taus = (2.0 * np.arange(1, num_samples + 1) - 1.0) / (2.0 * num_samples)
-  z = (np.full(num_samples, chain.frames * chain.reward / (1.0 - chain.gamma)) if z0 is None
-       else np.sort(np.asarray(z0, np.float64)))
-  w = np.repeat(r_probs, num_samples) / num_samples
+  z0 = np.full(num_samples, chain.frames * chain.reward / (1.0 - chain.gamma)) if z0 is None else z0
+  return _projected_fixed_point(r_values, r_probs, chain.gamma ** n_step, taus, kappa, z0, iters, tol)
+
+
+def _projected_fixed_point(r_values, r_probs, discount: float, taus, kappa: float, z0, iters: int, tol: float):
+  """Iterates ``z <- (Huber-)quantiles at taus of R + discount Z`` (R: values with probabilities; Z: the current
+  values of z, equally likely) from z0 until no value moves by ``tol``: [len(taus)] ascending."""
+  z = np.sort(np.asarray(z0, np.float64))
+  w = np.repeat(r_probs, len(taus)) / len(taus)
   for _ in range(iters):
     new = huber_quantiles((r_values[:, None] + discount * z[None, :]).ravel(), w, taus, kappa)
     done = np.max(np.abs(new - z)) < tol
@@ -166,16 +171,8 @@ def generator_fixed_point(chain: Chain, n_step: int, num_samples: int, levels: s
   taus = generator_levels(u, num_samples, levels)
   if not bootstrap:
     return np.sort(huber_quantiles(r_values, r_probs, taus, kappa))
-  discount = chain.gamma ** n_step
-  z = np.full(grid, chain.frames * chain.reward / (1.0 - chain.gamma))
-  w = np.repeat(r_probs, grid) / grid
-  for _ in range(iters):
-    new = np.sort(huber_quantiles((r_values[:, None] + discount * z[None, :]).ravel(), w, taus, kappa))
-    done = np.max(np.abs(new - z)) < tol
-    z = new
-    if done:
-      break
-  return z
+  z0 = np.full(grid, chain.frames * chain.reward / (1.0 - chain.gamma))
+  return _projected_fixed_point(r_values, r_probs, chain.gamma ** n_step, taus, kappa, z0, iters, tol)
 
 
 def measure_key(spec: str) -> str:

@@ -113,12 +113,7 @@ def cpw(u, eta):
 # IQN's form of each distortion, ``beta = g^{-1}``: the level ``beta(tau)`` at which a sampled ``tau ~ U[0, 1]`` reads
 # the quantile function, so that ``E_g[Z] = E_tau[F^{-1}(beta(tau))]`` (for a generator of the return law's quantile
 # function this is a Monte-Carlo estimate with every sample in the part of the law the measure weighs). ``param`` may
-# be a traced array (one level per example) for cvar, var, wang and pow.
-
-
-def identity_levels(tau, _=None):
-  """Neutral: ``beta(tau) = tau``."""
-  return tau
+# be a traced array (one level per example) for cvar, var, wang and pow; CPW's ``beta`` is :func:`cpw_weighting`.
 
 
 def cvar_levels(tau, alpha):
@@ -142,11 +137,6 @@ def pow_levels(tau, eta):
   averse = 1.0 - jnp.power(jnp.clip(1.0 - tau, 0.0, 1.0), 1.0 / (1.0 + jnp.abs(eta)))
   seeking = jnp.power(jnp.clip(tau, 0.0, 1.0), 1.0 / (1.0 + jnp.maximum(eta, 0.0)))
   return jnp.where(eta < 0, averse, seeking)
-
-
-def cpw_levels(tau, eta):
-  """CPW(eta): ``beta`` = :func:`cpw_weighting`."""
-  return cpw_weighting(tau, eta)
 
 
 def level_weights(n: int, g, dtype=jnp.float32):

@@ -23,7 +23,7 @@ class _Kind(NamedTuple):
 
 _KINDS = {
     "neutral": _Kind(None, lambda _: True, "no number", lambda _: False, lambda u, _: u, "the mean",
-                     distortions.identity_levels),
+                     lambda tau, _: tau),
     "cvar": _Kind("alpha", lambda a: 0.0 < a <= 1.0, "0 < alpha <= 1", lambda a: a < 1.0, distortions.cvar,
                   "mean of the lowest alpha fraction", distortions.cvar_levels),
     "var": _Kind("alpha", lambda a: 0.0 < a < 1.0, "0 < alpha < 1", lambda a: True, distortions.var,
@@ -33,7 +33,7 @@ _KINDS = {
     "pow": _Kind("eta", lambda e: True, "any real eta (< 0 risk-averse)", lambda e: e < 0, distortions.pow_,
                  "power distortion", distortions.pow_levels),
     "cpw": _Kind("eta", lambda e: 0.28 <= e <= 1.0, "0.28 <= eta <= 1 (0.71 usual)", lambda e: False,
-                 distortions.cpw, "cumulative probability weighting", distortions.cpw_levels),
+                 distortions.cpw, "cumulative probability weighting", distortions.cpw_weighting),
     "meanstd": _Kind("lambda", lambda l: l >= 0.0, "lambda >= 0", lambda l: l > 0, None, "mean - lambda * std"),
     "meanvar": _Kind("lambda", lambda l: l >= 0.0, "lambda >= 0", lambda l: l > 0, None, "mean - lambda * variance"),
     "semidev": _Kind("lambda", lambda l: l >= 0.0, "lambda >= 0", lambda l: l > 0, None,
