@@ -11,7 +11,6 @@ critic's value falls, the critic misjudges the decisive actions (its action grad
 rise, the critic knows and the actor has not followed its gradient (an optimisation problem); if both fall, the
 policy's amplitude is right.
 """
-import json
 import os
 import sys
 
@@ -102,8 +101,7 @@ def main(argv):
     os.makedirs(os.path.dirname(FLAGS.out) or ".", exist_ok=True)
     summary = {"command": "python " + " ".join(sys.argv), "checkpoint": checkpoint, "task": task,
                "episodes": FLAGS.episodes, "states": len(states), "rows": rows}
-    for name, content in ((FLAGS.out, json.dumps(summary, indent=2)), (os.path.splitext(FLAGS.out)[0] + ".md", text)):
-      sweep.atomic_write(name, content)
+    sweep.write_result(FLAGS.out, summary, text)
 
 
 if __name__ == "__main__":

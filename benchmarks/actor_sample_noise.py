@@ -12,7 +12,6 @@ direction does not depend on the draw), and the mean cosine of one draw's gradie
 ``--reference_samples`` samples (nearly the critic's own). The same for the mean's gradient, as the control. Only
 SDPG: D4PG's categorical critic has no sampling noise.
 """
-import json
 import os
 import sys
 
@@ -111,8 +110,7 @@ def main(argv):
     summary = {"command": "python " + " ".join(sys.argv), "checkpoint": checkpoint, "task": task,
                "risk": saved["risk"], "states": len(o), "draws": FLAGS.draws,
                "reference_samples": FLAGS.reference_samples, "rows": rows}
-    for name, content in ((FLAGS.out, json.dumps(summary, indent=2)), (os.path.splitext(FLAGS.out)[0] + ".md", text)):
-      sweep.atomic_write(name, content)
+    sweep.write_result(FLAGS.out, summary, text)
 
 
 if __name__ == "__main__":

@@ -19,7 +19,6 @@ reward of each control step, and that sequence, followed by its last ``--tail_st
 start state's CVaR-0.1 is what the projection alone leaves of a return with no slip in it; the run's report
 (``evaluation/report.json``) gives the critic's predicted CVaR-0.1 at the start states and Monte-Carlo's.
 """
-import json
 import os
 import sys
 
@@ -141,10 +140,8 @@ def main(argv):
     settings = {"goal_value": FLAGS.goal_value, "discount": FLAGS.discount, "n_step": FLAGS.n_step,
                 "iterations": FLAGS.iterations, "episodes": FLAGS.episodes, "tail_steps": FLAGS.tail_steps,
                 "seed": FLAGS.seed}
-    os.makedirs(os.path.dirname(os.path.abspath(FLAGS.out)), exist_ok=True)
-    sweep.atomic_write(FLAGS.out, json.dumps({"settings": settings, "approach": approach_rows, "runs": run_rows},
-                                             indent=1))
-    sweep.atomic_write(os.path.splitext(FLAGS.out)[0] + ".md", text + "\n")
+    sweep.write_result(FLAGS.out, {"settings": settings, "approach": approach_rows, "runs": run_rows}, text + "\n",
+                       indent=1)
 
 
 if __name__ == "__main__":

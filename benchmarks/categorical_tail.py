@@ -13,8 +13,6 @@ staircase with steps one atom spacing wide).
 
 The mean is kept exactly (the L2 projection preserves it inside the support), so a neutral actor sees no artefact.
 """
-import json
-import os
 
 from absl import app, flags
 from critic_tail_stats import artefact, parse_support  # noqa: E402  (benchmarks/ is on sys.path as a script)
@@ -67,9 +65,7 @@ def main(argv):
   if FLAGS.out:
     settings = {"discount": FLAGS.discount, "n_step": FLAGS.n_step, "iterations": FLAGS.iterations,
                 "risk": str(measure)}
-    os.makedirs(os.path.dirname(os.path.abspath(FLAGS.out)), exist_ok=True)
-    sweep.atomic_write(FLAGS.out, json.dumps({"settings": settings, "rows": rows}, indent=1))
-    sweep.atomic_write(os.path.splitext(FLAGS.out)[0] + ".md", text + "\n")
+    sweep.write_result(FLAGS.out, {"settings": settings, "rows": rows}, text + "\n", indent=1)
 
 
 if __name__ == "__main__":

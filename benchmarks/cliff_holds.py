@@ -17,7 +17,6 @@ action (``risky_path_stats.action_slopes``: central differences of 0.05); a nega
 asking the actor to step back from the wall. For a conditioned run the row also gives the x action and the measure's
 slope at the hold states of the highest level (the same states for every row: does the level alone change them?).
 """
-import json
 import os
 import sys
 
@@ -129,8 +128,7 @@ def main(argv):
     os.makedirs(os.path.dirname(FLAGS.out) or ".", exist_ok=True)
     summary = {"command": "python " + " ".join(sys.argv), "episodes": FLAGS.episodes, "seed": FLAGS.seed,
                "rows": rows}
-    sweep.atomic_write(FLAGS.out, json.dumps(summary, indent=2))
-    sweep.atomic_write(os.path.splitext(FLAGS.out)[0] + ".md", text)
+    sweep.write_result(FLAGS.out, summary, text)
 
 
 if __name__ == "__main__":

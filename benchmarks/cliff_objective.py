@@ -12,8 +12,6 @@ CVaR's curve over x is flat around its best hold, compared with the errors of a 
 has nothing to follow there. Printed per rule: mean and CVaR-``--level`` per hold, the best hold of each, and how
 much the tail gains from the mean's best hold to its own.
 """
-import json
-import os
 
 from absl import app, flags
 import cliff_stats  # noqa: E402  (the benchmarks folder is on sys.path when run as a script)
@@ -65,10 +63,8 @@ def main(argv):
   print(text)
   if FLAGS.out:
     from sdpg_control.experiments import sweep
-    os.makedirs(os.path.dirname(FLAGS.out) or ".", exist_ok=True)
-    sweep.atomic_write(FLAGS.out, json.dumps({"command": command, "level": FLAGS.level, "samples": FLAGS.samples,
-                                              "action_repeat": repeat, "rules": table}, indent=2))
-    sweep.atomic_write(os.path.splitext(FLAGS.out)[0] + ".md", f"Command: `{command}`\n\n" + text)
+    sweep.write_result(FLAGS.out, {"command": command, "level": FLAGS.level, "samples": FLAGS.samples,
+                                   "action_repeat": repeat, "rules": table}, f"Command: `{command}`\n\n" + text)
 
 
 if __name__ == "__main__":

@@ -14,8 +14,6 @@ episode. Printed per rule: for each x*, mean and CVaR-0.1 of the episode return,
 control step: the recipe's 0.99 per agent step at action repeat 2) and slips per episode, and which x* is best for the
 mean and which for the CVaR-0.1.
 """
-import json
-import os
 
 from absl import app, flags
 import cliff_stats  # noqa: E402  (the benchmarks folder is on sys.path when run as a script)
@@ -43,10 +41,8 @@ def main(argv):
   print(text)
   if FLAGS.out:
     from sdpg_control.experiments import sweep
-    os.makedirs(os.path.dirname(FLAGS.out) or ".", exist_ok=True)
-    sweep.atomic_write(FLAGS.out, json.dumps({"command": command, "episodes": FLAGS.episodes, "draws": FLAGS.draws,
-                                              "discount": FLAGS.discount, "rules": table}, indent=2))
-    sweep.atomic_write(os.path.splitext(FLAGS.out)[0] + ".md",
+    sweep.write_result(FLAGS.out, {"command": command, "episodes": FLAGS.episodes, "draws": FLAGS.draws,
+                                   "discount": FLAGS.discount, "rules": table},
                        f"Command: `{command}` (point_mass_cliff; best x* per rule in bold; discounted at "
                        f"{FLAGS.discount} per control step; mean / CVaR-0.1 / slips per episode below)\n\n" + text)
 

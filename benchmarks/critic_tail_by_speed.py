@@ -13,12 +13,10 @@ the speed where the penalty's probability grows; for a runner holding one speed 
 rule's ``v_max`` and, for ``cheetah_run_graded`` at discount 0.99, 11.7 at 3 m/s and 55.1 at 4 m/s
 (``benchmarks/results/speed_penalty_model_graded.md``: 28.69 - 16.95 = 11.7 at 3 m/s; 28.40 - (-26.68) = 55.1 at 4).
 """
-import json
 import os
 import sys
 
 from absl import app, flags
-import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from critic_tail_stats import load_run, tail_by_bin, visited_with_speed  # noqa: E402
@@ -63,10 +61,8 @@ def main(argv):
               for r in rows] + [""]
     print("\n".join(lines[-len(rows) - 5:]), flush=True)
   if FLAGS.out:
-    os.makedirs(os.path.dirname(FLAGS.out) or ".", exist_ok=True)
-    sweep.atomic_write(FLAGS.out, json.dumps({"command": "python " + " ".join(sys.argv), "episodes": FLAGS.episodes,
-                                              "seed": FLAGS.seed, "runs": results}, indent=2))
-    sweep.atomic_write(os.path.splitext(FLAGS.out)[0] + ".md", "\n".join(lines))
+    sweep.write_result(FLAGS.out, {"command": "python " + " ".join(sys.argv), "episodes": FLAGS.episodes,
+                                   "seed": FLAGS.seed, "runs": results}, "\n".join(lines))
 
 
 if __name__ == "__main__":

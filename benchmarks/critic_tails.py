@@ -12,9 +12,6 @@ cliff sweeps of that day) have only the mean over states of each state's CVaR (`
 least the pooled one (a mixture's CVaR is at most the mean of its parts' CVaRs), so ``predicted - Monte-Carlo``
 there bounds the pooled error from above.
 """
-import json
-import os
-
 from absl import app, flags
 from critic_tail_stats import expand, markdown, tail_row  # noqa: E402  (benchmarks/ is on sys.path as a script)
 
@@ -36,9 +33,7 @@ def main(argv):
   text = markdown(rows)
   print(text)
   if FLAGS.out:
-    os.makedirs(os.path.dirname(os.path.abspath(FLAGS.out)), exist_ok=True)
-    sweep.atomic_write(FLAGS.out, json.dumps(rows, indent=1))
-    sweep.atomic_write(os.path.splitext(FLAGS.out)[0] + ".md", text)
+    sweep.write_result(FLAGS.out, rows, text, indent=1)
 
 
 if __name__ == "__main__":

@@ -110,8 +110,8 @@ def main(argv):
                         "machine": f"{platform.machine()}, {os.cpu_count()} CPUs", "jax": jax.__version__,
                         "ray": ray.__version__, "date": time.strftime("%Y-%m-%d")}
   if FLAGS.out:
-    with open(FLAGS.out, "w") as f:
-      json.dump(results, f, indent=2)
+    from sdpg_control.experiments import sweep
+    sweep.atomic_write(FLAGS.out, json.dumps(results, indent=2))
 
 
 if __name__ == "__main__":

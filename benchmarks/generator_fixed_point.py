@@ -15,7 +15,6 @@ quantile projection adds up over the effective horizon (1 / (1 - gamma^n) steps:
 1000 levels put the noise rule's bootstrapped mean within 0.1 of the truth's; tests/test_tail_chain.py has a
 100-step case).
 """
-import json
 import os
 import sys
 import time
@@ -80,9 +79,8 @@ def main(argv):
   print(text)
   if FLAGS.out:
     from sdpg_control.experiments import sweep
-    sweep.atomic_write(FLAGS.out, json.dumps({"command": "python " + " ".join(sys.argv),
-                                              "date": time.strftime("%Y-%m-%d"), "rows": rows}, indent=2))
-    sweep.atomic_write(os.path.splitext(FLAGS.out)[0] + ".md", text)
+    sweep.write_result(FLAGS.out, {"command": "python " + " ".join(sys.argv),
+                                   "date": time.strftime("%Y-%m-%d"), "rows": rows}, text)
 
 
 if __name__ == "__main__":

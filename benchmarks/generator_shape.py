@@ -13,7 +13,6 @@ shifted and scaled, symmetric about the mean, and its CVaR-0.1 is the mean minus
 (phi(1.2816) / 0.1 = 0.17550 / 0.1 = 1.755), whatever the task's tail. Risky tasks' return distributions are
 skewed (most episodes miss the penalty), so a critic that has learned one bends its noise.
 """
-import json
 import os
 import sys
 
@@ -71,10 +70,8 @@ def main(argv):
                  f"{np.median(gap):.2f} |")
     print(lines[-1], flush=True)
   if FLAGS.out:
-    os.makedirs(os.path.dirname(FLAGS.out) or ".", exist_ok=True)
-    sweep.atomic_write(FLAGS.out, json.dumps({"command": "python " + " ".join(sys.argv), "levels": FLAGS.levels,
-                                              "seed": FLAGS.seed, "runs": results}, indent=2))
-    sweep.atomic_write(os.path.splitext(FLAGS.out)[0] + ".md", "\n".join(lines) + "\n")
+    sweep.write_result(FLAGS.out, {"command": "python " + " ".join(sys.argv), "levels": FLAGS.levels,
+                                   "seed": FLAGS.seed, "runs": results}, "\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":

@@ -118,12 +118,13 @@ def main(argv):
     print(f"{key}: training time / {FLAGS.risks[0]}'s, median {np.median(values):.3f} over rounds "
           f"({', '.join(f'{v:.3f}' for v in values)})")
   if FLAGS.out:
-    with open(FLAGS.out, "w") as f:
-      json.dump({"results": results, "time_ratios_to_first_risk": {
-                     key: {"median": float(np.median(v)), "rounds": v} for key, v in ratios.items()},
-                 "task": FLAGS.task, "warmup": FLAGS.warmup, "steps": FLAGS.steps,
-                 "machine": f"{platform.machine()}, {os.cpu_count()} CPUs", "jax": jax.__version__,
-                 "date": time.strftime("%Y-%m-%d")}, f, indent=2)
+    from sdpg_control.experiments import sweep
+    sweep.atomic_write(FLAGS.out, json.dumps({"results": results, "time_ratios_to_first_risk": {
+                                                  key: {"median": float(np.median(v)), "rounds": v}
+                                                  for key, v in ratios.items()},
+                                              "task": FLAGS.task, "warmup": FLAGS.warmup, "steps": FLAGS.steps,
+                                              "machine": f"{platform.machine()}, {os.cpu_count()} CPUs",
+                                              "jax": jax.__version__, "date": time.strftime("%Y-%m-%d")}, indent=2))
 
 
 if __name__ == "__main__":

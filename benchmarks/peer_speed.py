@@ -157,8 +157,7 @@ def main(argv):
   table = summary(measurements)
   result = {"task": FLAGS.task, "setting": FLAGS.setting, "action_repeat": action_repeat(), "warmup": FLAGS.warmup, "steps": FLAGS.steps, "rounds": FLAGS.rounds, "cpu": FLAGS.cpu,
             "date": time.strftime("%Y-%m-%d"), "measurements": measurements, "summary": table}
-  sweep.atomic_write(FLAGS.out, json.dumps(result, indent=2))
-  sweep.atomic_write(os.path.splitext(FLAGS.out)[0] + ".md", markdown(table))
+  sweep.write_result(FLAGS.out, result, markdown(table))
   print(markdown(table))
 
 

@@ -100,11 +100,10 @@ def main(argv):
     import jax
     from sdpg_control.experiments import sweep
     command = "python " + " ".join(sys.argv)
-    sweep.atomic_write(FLAGS.out, json.dumps({"command": command, "threads_busy": threads, "rows": rows,
-                                              "summary": summary, "copies": FLAGS.copies,
-                                              "machine": f"{platform.machine()}, {os.cpu_count()} CPUs",
-                                              "jax": jax.__version__, "date": time.strftime("%Y-%m-%d")}, indent=2))
-    sweep.atomic_write(os.path.splitext(FLAGS.out)[0] + ".md",
+    sweep.write_result(FLAGS.out, {"command": command, "threads_busy": threads, "rows": rows,
+                                   "summary": summary, "copies": FLAGS.copies,
+                                   "machine": f"{platform.machine()}, {os.cpu_count()} CPUs",
+                                   "jax": jax.__version__, "date": time.strftime("%Y-%m-%d")},
                        f"Command: `{command}` ({FLAGS.copies} processes at once; threads busy in a matmul loop: "
                        f"{threads})\n\n" + text)
 

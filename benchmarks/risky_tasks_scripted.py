@@ -17,8 +17,6 @@ recorded once on the task with its penalty off (the draw never moves the mass an
 draws its penalties on the recorded band steps, ``--draws`` times per episode (``penalty_rules``); the task's own
 rule, 0.005:-60, reproduces the first table within the draws' noise.
 """
-import json
-import os
 
 from absl import app, flags
 import numpy as np
@@ -118,12 +116,11 @@ def main_rules():
              f"--draws={FLAGS.draws}")
   print(rules_markdown(table))
   if FLAGS.out:
-    os.makedirs(os.path.dirname(FLAGS.out) or ".", exist_ok=True)
-    with open(FLAGS.out, "w") as f:
-      json.dump({"command": command, "episodes": FLAGS.episodes, "draws": FLAGS.draws, "discount": FLAGS.discount,
-                 "rules": table}, f, indent=2)
-    with open(os.path.splitext(FLAGS.out)[0] + ".md", "w") as f:
-      f.write(f"Command: `{command}` (discounted at {FLAGS.discount} per control step)\n\n" + rules_markdown(table))
+    from sdpg_control.experiments import sweep
+    sweep.write_result(FLAGS.out, {"command": command, "episodes": FLAGS.episodes, "draws": FLAGS.draws,
+                                   "discount": FLAGS.discount, "rules": table},
+                       f"Command: `{command}` (discounted at {FLAGS.discount} per control step)\n\n"
+                       + rules_markdown(table))
 
 
 def main(argv):
@@ -140,13 +137,12 @@ def main(argv):
   print("\n".join(lines))
   if FLAGS.out:
     command = f"python benchmarks/risky_tasks_scripted.py --episodes={FLAGS.episodes}"
-    os.makedirs(os.path.dirname(FLAGS.out) or ".", exist_ok=True)
-    with open(FLAGS.out, "w") as f:
-      json.dump({"command": command, "episodes": FLAGS.episodes, "discount": FLAGS.discount,
-                 "rule": {"prob": task.prob, "penalty": task.penalty}, "policies": table}, f, indent=2)
-    with open(os.path.splitext(FLAGS.out)[0] + ".md", "w") as f:
-      f.write(f"Command: `{command}` (point_mass_risky: in the band the reward is replaced by {task.penalty:g} with "
-              f"p = {task.prob:g}; discounted at {FLAGS.discount} per control step)\n\n" + "\n".join(lines) + "\n")
+    from sdpg_control.experiments import sweep
+    sweep.write_result(FLAGS.out, {"command": command, "episodes": FLAGS.episodes, "discount": FLAGS.discount,
+                                   "rule": {"prob": task.prob, "penalty": task.penalty}, "policies": table},
+                       f"Command: `{command}` (point_mass_risky: in the band the reward is replaced by {task.penalty:g} "
+                       f"with p = {task.prob:g}; discounted at {FLAGS.discount} per control step)\n\n"
+                       + "\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":

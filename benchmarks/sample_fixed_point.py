@@ -18,7 +18,6 @@ by default; the risk package's sample measures) and the truth's (Monte-Carlo). `
 of the loss (0: the quantile loss; SDPG's default is 1, computed for the smallest sample count only, as it is
 slow). No learning, no network: seconds.
 """
-import json
 import os
 import sys
 import time
@@ -83,9 +82,8 @@ def main(argv):
     print(text)
     if FLAGS.out:
       from sdpg_control.experiments import sweep
-      sweep.atomic_write(FLAGS.out, json.dumps({"command": "python " + " ".join(sys.argv),
-                                                "date": time.strftime("%Y-%m-%d"), "rows": rows}, indent=2))
-      sweep.atomic_write(os.path.splitext(FLAGS.out)[0] + ".md", text)
+      sweep.write_result(FLAGS.out, {"command": "python " + " ".join(sys.argv),
+                                     "date": time.strftime("%Y-%m-%d"), "rows": rows}, text)
     return
   measures = {measure_key(m): risk.parse(m) for m in FLAGS.measures}
   rows = []
@@ -128,9 +126,8 @@ def main(argv):
   print(text)
   if FLAGS.out:
     from sdpg_control.experiments import sweep
-    sweep.atomic_write(FLAGS.out, json.dumps({"command": "python " + " ".join(sys.argv),
-                                              "date": time.strftime("%Y-%m-%d"), "rows": rows}, indent=2))
-    sweep.atomic_write(os.path.splitext(FLAGS.out)[0] + ".md", text)
+    sweep.write_result(FLAGS.out, {"command": "python " + " ".join(sys.argv),
+                                   "date": time.strftime("%Y-%m-%d"), "rows": rows}, text)
 
 
 if __name__ == "__main__":

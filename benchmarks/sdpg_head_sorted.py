@@ -19,7 +19,6 @@ Each is checked against ``generator_head_reference`` (forward and gradients) bef
 with backward (``jax.value_and_grad`` of ``sum(z * g)``) are timed, medians over ``--head_repeats`` alternating rounds.
 Measured 2026-12-22 (walker widths: B = 256, n = 51, H = 256): see ``benchmarks/results/sdpg_head_sorted.md``.
 """
-import json
 import os
 import platform
 import time
@@ -182,12 +181,11 @@ def main(argv):
                  f"{results['ratio_to_chunked'][fb]:.2f} |")
   print("\n".join(lines))
   if FLAGS.head_out:
-    with open(FLAGS.head_out, "w") as f:
-      json.dump(results, f, indent=1)
-    with open(os.path.splitext(FLAGS.head_out)[0] + ".md", "w") as f:
-      f.write(f"B = {FLAGS.head_batch}, n = {FLAGS.head_samples}, H = {FLAGS.head_width}, medians of "
-              f"{FLAGS.head_repeats} alternating rounds of {FLAGS.head_calls} calls (`benchmarks/sdpg_head_sorted.py`)\n\n")
-      f.write("\n".join(lines) + "\n")
+    from sdpg_control.experiments import sweep
+    sweep.write_result(FLAGS.head_out, results,
+                       f"B = {FLAGS.head_batch}, n = {FLAGS.head_samples}, H = {FLAGS.head_width}, medians of "
+                       f"{FLAGS.head_repeats} alternating rounds of {FLAGS.head_calls} calls "
+                       "(`benchmarks/sdpg_head_sorted.py`)\n\n" + "\n".join(lines) + "\n", indent=1)
 
 
 if __name__ == "__main__":

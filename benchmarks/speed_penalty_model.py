@@ -85,13 +85,11 @@ def main(argv):
           + ", ".join(f"{k} {v:g}" for k, v in best.items()))
     table.extend(rows)
   if FLAGS.out:
-    os.makedirs(os.path.dirname(FLAGS.out) or ".", exist_ok=True)
-    tmp = FLAGS.out + ".tmp"
-    with open(tmp, "w") as f:
-      json.dump({"command": "python " + " ".join(sys.argv), "episodes": FLAGS.episodes,
-                 "steps": FLAGS.steps, "discount": FLAGS.discount, "seed": FLAGS.seed, "measures": FLAGS.measures,
-                 "rows": table}, f, indent=2)
-    os.replace(tmp, FLAGS.out)
+    from sdpg_control.experiments import sweep
+    os.makedirs(os.path.dirname(os.path.abspath(FLAGS.out)), exist_ok=True)
+    sweep.atomic_write(FLAGS.out, json.dumps({"command": "python " + " ".join(sys.argv), "episodes": FLAGS.episodes,
+                                              "steps": FLAGS.steps, "discount": FLAGS.discount, "seed": FLAGS.seed,
+                                              "measures": FLAGS.measures, "rows": table}, indent=2))
 
 
 if __name__ == "__main__":

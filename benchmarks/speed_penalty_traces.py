@@ -12,7 +12,6 @@ by the policy). Printed per rule and throttle: the mean and CVaR-0.1 of the epis
 return from the start (the agent's discount per control step), and penalties per episode. A rule offers a
 mean-for-tail trade-off when a faster policy has the higher mean but a lower CVaR-0.1.
 """
-import json
 import os
 import sys
 
@@ -110,15 +109,11 @@ def main(argv):
                    f"{row['discounted_cvar_0.1']:.2f} | {row['penalties_per_episode']:.2f} |")
   print("\n".join(lines))
   if FLAGS.out:
-    os.makedirs(os.path.dirname(FLAGS.out) or ".", exist_ok=True)
     summary = {"command": "python " + " ".join(sys.argv), "checkpoint": path, "task": FLAGS.task,
                "action_repeat": repeat, "discount_per_control_step": discount, "episodes": FLAGS.episodes,
                "draws": FLAGS.draws, "seed": FLAGS.seed, "policies": policies, "rows": table}
-    for name, text in ((FLAGS.out, json.dumps(summary, indent=2)),
-                       (os.path.splitext(FLAGS.out)[0] + ".md", "\n".join(lines) + "\n")):
-      with open(name + ".tmp", "w") as f:
-        f.write(text)
-      os.replace(name + ".tmp", name)
+    from sdpg_control.experiments import sweep
+    sweep.write_result(FLAGS.out, summary, "\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":

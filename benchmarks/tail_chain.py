@@ -15,7 +15,6 @@ stays above the truth's once its mean has converged cannot represent or propagat
 With ``--bootstrap=false`` every discount is 0: the critic regresses on the n-step reward alone, a fixed target whose
 law is exact (``tail_chain_stats.n_step_reward_law``), which separates fitting a tail from propagating it.
 """
-import json
 import os
 import sys
 import time
@@ -143,9 +142,8 @@ def main(argv):
   print(text)
   if FLAGS.out:
     from sdpg_control.experiments import sweep
-    sweep.atomic_write(FLAGS.out, json.dumps({"command": "python " + " ".join(sys.argv),
-                                              "date": time.strftime("%Y-%m-%d"), "results": results}, indent=2))
-    sweep.atomic_write(os.path.splitext(FLAGS.out)[0] + ".md", text)
+    sweep.write_result(FLAGS.out, {"command": "python " + " ".join(sys.argv),
+                                   "date": time.strftime("%Y-%m-%d"), "results": results}, text)
 
 
 if __name__ == "__main__":

@@ -12,8 +12,6 @@ policy and target critics' forward, and 1/d of the actor's step (policy forward,
 gradient through it, the policy's backward). walker_walk's spec (24-dim observation, 6-dim action), batch 256, the
 recipe's 256-256 torsos; D4PG's critic ends in 51 atoms, TD3's two critics in one value each.
 """
-import json
-import os
 
 from absl import app, flags
 from flop_count import AGENTS, update_flops  # noqa: E402  (the benchmarks folder is on sys.path as a script)
@@ -42,9 +40,7 @@ def main(argv):
     from sdpg_control.experiments import sweep
     command = (f"python benchmarks/update_flops.py --batch_size={FLAGS.batch_size} --obs_dim={FLAGS.obs_dim} "
                f"--act_dim={FLAGS.act_dim} --hidden={','.join(FLAGS.hidden)}")
-    os.makedirs(os.path.dirname(FLAGS.out) or ".", exist_ok=True)
-    sweep.atomic_write(FLAGS.out, json.dumps({"command": command, "counts": counts}, indent=2))
-    sweep.atomic_write(os.path.splitext(FLAGS.out)[0] + ".md", f"Command: `{command}`\n\n" + text)
+    sweep.write_result(FLAGS.out, {"command": command, "counts": counts}, f"Command: `{command}`\n\n" + text)
 
 
 if __name__ == "__main__":

@@ -95,10 +95,8 @@ def main(argv):
     print(text)
     if FLAGS.out:
       from sdpg_control.experiments import sweep
-      sweep.atomic_write(FLAGS.out, json.dumps({"command": "python " + " ".join(sys.argv), "options": options,
-                                                "cpu": FLAGS.cpu, "date": time.strftime("%Y-%m-%d"), "rows": rows},
-                                               indent=2))
-      sweep.atomic_write(os.path.splitext(FLAGS.out)[0] + ".md", text)
+      sweep.write_result(FLAGS.out, {"command": "python " + " ".join(sys.argv), "options": options,
+                                     "cpu": FLAGS.cpu, "date": time.strftime("%Y-%m-%d"), "rows": rows}, text)
     return
   names, baseline = list(options), next(iter(options))
   ms = {agent: {name: [] for name in names} for agent in FLAGS.agents}
@@ -121,12 +119,10 @@ def main(argv):
   print(text)
   if FLAGS.out:
     from sdpg_control.experiments import sweep
-    os.makedirs(os.path.dirname(FLAGS.out) or ".", exist_ok=True)
-    sweep.atomic_write(FLAGS.out, json.dumps(
+    sweep.write_result(FLAGS.out,
         {"command": "python " + " ".join(sys.argv), "platform": platform.platform(), "options": options,
          "inherited_xla_flags": os.environ.get("XLA_FLAGS", ""), "rounds": FLAGS.rounds, "updates": FLAGS.updates,
-         "repeats": FLAGS.repeats, "cpu": FLAGS.cpu, "date": time.strftime("%Y-%m-%d"), "rows": rows}, indent=2))
-    sweep.atomic_write(os.path.splitext(FLAGS.out)[0] + ".md", text)
+         "repeats": FLAGS.repeats, "cpu": FLAGS.cpu, "date": time.strftime("%Y-%m-%d"), "rows": rows}, text)
 
 
 if __name__ == "__main__":

@@ -269,7 +269,20 @@ def write_csv(path: str, rows: list[dict]) -> None:
 
 
 def atomic_write(path: str, text: str) -> None:
+  """Writes ``text`` to ``path`` through a temporary file beside it and a rename, so a reader never sees half a file
+  and a crash leaves the previous version."""
   tmp = path + ".tmp"
   with open(tmp, "w") as f:
     f.write(text)
   os.replace(tmp, path)
+
+
+def write_result(out: str, payload, markdown: str, indent: int = 2) -> str:
+  """A benchmark's result: ``payload`` as JSON at ``out`` and ``markdown`` at ``out`` with the extension ``.md``
+  (``results/x.json`` -> ``results/x.md``), each written atomically, out's folder made if missing. Returns the
+  Markdown file's path."""
+  os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
+  md = os.path.splitext(out)[0] + ".md"
+  atomic_write(out, json.dumps(payload, indent=indent))
+  atomic_write(md, markdown)
+  return md
