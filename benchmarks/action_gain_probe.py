@@ -98,7 +98,6 @@ def main(argv):
   text = "\n".join(lines) + "\n"
   print(text)
   if FLAGS.out:
-    os.makedirs(os.path.dirname(FLAGS.out) or ".", exist_ok=True)
     summary = {"command": "python " + " ".join(sys.argv), "checkpoint": checkpoint, "task": task,
                "episodes": FLAGS.episodes, "states": len(states), "rows": rows}
     sweep.write_result(FLAGS.out, summary, text)

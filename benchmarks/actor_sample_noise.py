@@ -106,7 +106,6 @@ def main(argv):
   text = "\n".join(lines) + "\n"
   print(text)
   if FLAGS.out:
-    os.makedirs(os.path.dirname(FLAGS.out) or ".", exist_ok=True)
     summary = {"command": "python " + " ".join(sys.argv), "checkpoint": checkpoint, "task": task,
                "risk": saved["risk"], "states": len(o), "draws": FLAGS.draws,
                "reference_samples": FLAGS.reference_samples, "rows": rows}

@@ -125,7 +125,6 @@ def main(argv):
                     for r in rows if "tail_gap_by_offset" in r)
   print(text)
   if FLAGS.out:
-    os.makedirs(os.path.dirname(FLAGS.out) or ".", exist_ok=True)
     summary = {"command": "python " + " ".join(sys.argv), "episodes": FLAGS.episodes, "seed": FLAGS.seed,
                "rows": rows}
     sweep.write_result(FLAGS.out, summary, text)
