@@ -13,8 +13,8 @@ writes to ``--out_dir``:
 - ``budgets.csv`` / ``budgets.md``: at each budget (100k, 250k, 500k frames) the mean +- std over seeds of each
   agent's evaluation return at that step and of its mean evaluation return up to it (the area under the curve, for
   sample efficiency), with the number of seeds that reached it, and the published D4PG's and SAC's return there;
-- ``learning_curves.png``: a panel per task, mean +- std over seeds per agent, the published D4PG curve dashed and
-  the published SAC (SimBa release) dotted;
+- ``learning_curves.png``: a panel per task, four to a row, the tasks with the most runs first; mean +- std over
+  seeds per agent, the published D4PG curve dashed and the published SAC (SimBa release) dotted;
 - ``runs/<task>/<run>/``: each run's raw outputs (config.json, eval.csv, train.csv, learner.csv and, once finished,
   eval_report.json; evaluation_report.json where ``launch/evaluate.py --workdir=<run>`` was run), without its
   checkpoints.
@@ -240,6 +240,18 @@ def curve_colors(rows: list[dict]) -> dict:
   return {group: f"C{k}" for k, group in enumerate(sorted({(r["agent"], r["risk"]) for r in rows}))}
 
 
+PANELS_PER_ROW = 4
+
+
+def panel_order(rows: list[dict]) -> list[str]:
+  """The figure's tasks, those with the most runs first (the benchmark's tasks, several seeds per agent, before the
+  single-seed tasks outside it), then by name."""
+  runs = {}
+  for r in rows:
+    runs.setdefault(r["task"], set()).add((r["agent"], r["risk"], r["seed"]))
+  return sorted(runs, key=lambda task: (-len(runs[task]), task))
+
+
 def plot(rows: list[dict], reference: dict, out_png: str, sac: dict = None) -> None:
   """A panel per task: each agent's mean +- std over seeds, and the published D4PG curve (dashed) and SAC curve
   (dotted, where given) up to the runs' furthest step."""
@@ -247,11 +259,15 @@ def plot(rows: list[dict], reference: dict, out_png: str, sac: dict = None) -> N
   matplotlib.use("Agg")
   import matplotlib.pyplot as plt
   from sdpg_control.experiments import sweep
-  tasks = sorted({r["task"] for r in rows})
+  tasks = panel_order(rows)
   colors = curve_colors(rows)
-  fig, axes = plt.subplots(1, len(tasks), figsize=(4.2 * len(tasks), 3.6), squeeze=False)
+  ncols = min(PANELS_PER_ROW, len(tasks))
+  nrows = -(-len(tasks) // ncols)
+  fig, axes = plt.subplots(nrows, ncols, figsize=(4.2 * ncols, 3.6 * nrows), squeeze=False)
+  for ax in axes.flat[len(tasks):]:
+    ax.set_visible(False)
   for i, task in enumerate(tasks):
-    ax = axes[0, i]
+    ax = axes[i // ncols, i % ncols]
     task_rows = [r for r in rows if r["task"] == task]
     limit = max(r["env_steps"] for r in task_rows)
     for agent, risk in sorted({(r["agent"], r["risk"]) for r in task_rows}):

@@ -145,6 +145,16 @@ def test_curve_labels_say_where_the_seed_count_drops():
   assert label([0, 10000], [1, 1]) == "1 seed"
 
 
+def test_panels_put_the_tasks_with_most_runs_first():
+  learning = load_module()
+  rows = [{"task": task, "agent": agent, "risk": "neutral", "seed": seed, "env_steps": step}
+          for task, agents, seeds in (("finger_spin", ("d4pg",), (0,)), ("walker_walk", ("d4pg", "sdpg"), (0, 1, 2)),
+                                      ("cheetah_run", ("d4pg", "sdpg"), (0, 1, 2)), ("acrobot_swingup", ("d4pg",), (0,)))
+          for agent in agents for seed in seeds for step in (0, 10000)]
+  # 6 runs each for cheetah_run and walker_walk (by name), then 1 each for acrobot_swingup and finger_spin
+  assert learning.panel_order(rows) == ["cheetah_run", "walker_walk", "acrobot_swingup", "finger_spin"]
+
+
 def test_loop_timing_from_train_csv(sweep):
   learning = load_module()
   path = os.path.join(sweep[0], "walker_walk", "sdpg_neutral_seed0", "train.csv")
