@@ -39,12 +39,12 @@ def make_networks(spec: EnvironmentSpec, config: D4PGConfig) -> D4PGNetworks:
   def policy_fn(o):
     h = shared.make_torso(config.network, config.policy_hidden_sizes, name="policy_torso")(o)
     # Near-zero final layer (as Acme): the initial policy acts close to 0 and its tanh is not saturated.
-    return hk.Linear(act_dim, w_init=hk.initializers.VarianceScaling(1e-4), name="policy_head")(h)
+    return shared.Linear(act_dim, w_init=hk.initializers.VarianceScaling(1e-4), name="policy_head")(h)
 
   def critic_fn(o, a):
     x = jnp.concatenate([o, a], axis=-1)
     suffixes = [""] + [f"_{k}" for k in range(1, config.num_critics)]  # one critic keeps its (checkpointed) names
-    return jnp.stack([hk.Linear(config.num_atoms, name="critic_head" + k)(
+    return jnp.stack([shared.Linear(config.num_atoms, name="critic_head" + k)(
         shared.make_torso(config.network, config.critic_hidden_sizes, name="critic_torso" + k)(x))
         for k in suffixes], axis=-2)
 

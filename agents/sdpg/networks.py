@@ -145,10 +145,10 @@ def make_networks(spec: EnvironmentSpec, config: SDPGConfig) -> SDPGNetworks:
     if layernorm and config.network == "mlp":
       h = o
       for i, size in enumerate(config.policy_hidden_sizes):
-        h = jax.nn.relu(norm(hk.Linear(size, name=f"policy_{i}")(h), f"policy_ln_{i}"))
+        h = jax.nn.relu(norm(shared.Linear(size, name=f"policy_{i}")(h), f"policy_ln_{i}"))
     else:
       h = shared.make_torso(config.network, config.policy_hidden_sizes, name="policy_torso")(o)
-    return hk.Linear(act_dim, w_init=hk.initializers.VarianceScaling(1e-4), name="policy_head")(h)
+    return shared.Linear(act_dim, w_init=hk.initializers.VarianceScaling(1e-4), name="policy_head")(h)
 
   def generator_fn(o, a, q):
     """One generator: o [B, O], a [B, A], q [B, n, d] (the noise as it enters: :func:`embedded`) -> z [B, n]."""
@@ -156,15 +156,15 @@ def make_networks(spec: EnvironmentSpec, config: SDPGConfig) -> SDPGNetworks:
     action_first = config.action_layer == 1
     if config.noise_layer == 2:
       x1 = jnp.concatenate([o, a], -1) if action_first else o
-      h1 = jax.nn.relu(norm(hk.Linear(h1_size, name="critic_1")(x1), "critic_ln_1"))
+      h1 = jax.nn.relu(norm(shared.Linear(h1_size, name="critic_1")(x1), "critic_ln_1"))
       fan_in = (h1_size + (0 if action_first else act_dim) + d) if concat else None
       # Linear maps of h1, (a) and q and one bias: the authors' separate layers' biases sum to one.
       w_h, b2 = _linear_params(h1_size, h2_size, "critic_2h", fan_in)
       w_q, _ = _linear_params(d, h2_size, "critic_2q", fan_in, bias=False)
-      base = h1 @ w_h + b2                                           # [B, H2], once per transition
+      base = shared.matmul(h1, w_h) + b2                             # [B, H2], once per transition
       if not action_first:
         w_a, _ = _linear_params(act_dim, h2_size, "critic_2a", fan_in, bias=False)
-        base = base + a @ w_a
+        base = base + shared.matmul(a, w_a)
       w3, b3 = _linear_params(h2_size, 1, "critic_3")
       return generator_head(base, q, w_q, w3[:, 0], b3[0])
     else:
@@ -173,13 +173,13 @@ def make_networks(spec: EnvironmentSpec, config: SDPGConfig) -> SDPGNetworks:
       fan_in = (x1.shape[-1] + d) if concat else None
       w_o, b1 = _linear_params(x1.shape[-1], h1_size, "critic_1o", fan_in)
       w_q, _ = _linear_params(d, h1_size, "critic_1q", fan_in, bias=False)
-      pre1 = (x1 @ w_o + b1)[:, None, :] + jnp.einsum("bnd,dh->bnh", q, w_q)
+      pre1 = (shared.matmul(x1, w_o) + b1)[:, None, :] + jnp.einsum("bnd,dh->bnh", q, w_q)
       h1 = jax.nn.relu(norm(pre1, "critic_ln_1"))                    # [B, n, H1]
       if not action_first:
         a_n = jnp.broadcast_to(a[:, None, :], (a.shape[0], n, act_dim))
         h1 = jnp.concatenate([h1, a_n], -1)
-      h2 = jax.nn.relu(hk.Linear(h2_size, name="critic_2")(h1))
-      return hk.Linear(1, name="critic_3")(h2)[..., 0]
+      h2 = jax.nn.relu(shared.Linear(h2_size, name="critic_2")(h1))
+      return shared.Linear(1, name="critic_3")(h2)[..., 0]
 
   def embedded(q):
     """q [B, n, noise_dim] -> what enters every generator, [B, n, d]: q itself, or its cosine features (computed once

@@ -5,6 +5,8 @@ import haiku as hk
 import jax
 import jax.numpy as jnp
 
+from sdpg_control.networks.linear import Linear
+
 NETWORK_KINDS = ("mlp", "layernorm_mlp")
 
 
@@ -17,7 +19,7 @@ class MLP(hk.Module):
 
   def __call__(self, x):
     for size in self._sizes:
-      x = jax.nn.relu(hk.Linear(size)(x))
+      x = jax.nn.relu(Linear(size)(x))
     return x
 
 
@@ -38,10 +40,10 @@ class LayerNormMLP(hk.Module):
 
   def __call__(self, x):
     sizes = self._sizes
-    x = hk.Linear(sizes[0], w_init=hk.initializers.VarianceScaling(1.0, "fan_in", "uniform"))(x)
+    x = Linear(sizes[0], w_init=hk.initializers.VarianceScaling(1.0, "fan_in", "uniform"))(x)
     x = jnp.tanh(hk.LayerNorm(axis=-1, create_scale=True, create_offset=True)(x))
     for size in sizes[1:]:
-      x = elu(hk.Linear(size, w_init=hk.initializers.VarianceScaling(1.0, "fan_in", "uniform"))(x))
+      x = elu(Linear(size, w_init=hk.initializers.VarianceScaling(1.0, "fan_in", "uniform"))(x))
     return x
 
 
