@@ -2,8 +2,8 @@
 
 The weight gradient of ``y = x @ w`` is ``x^T @ g``, a product that contracts the batch axis of both operands.
 XLA:CPU (jaxlib 0.10) hands the update's row-major products to YNNPACK but leaves this transposed one to its generic
-dot, which ran D4PG's [256, 256] x [256, 51] head gradient at a fifth of the forward product's speed
-(``benchmarks/results/profile_update_d4pg_control_avx512.txt``: ``dot.3``). :func:`matmul` computes the same
+dot, which ran D4PG's [256, 256] layers' gradients at 0.27 ms against 0.17 ms for their forward products
+(``benchmarks/results/profile_update_d4pg_control_avx512.txt``: ``dot.5``, ``dot.2``). :func:`matmul` computes the same
 gradient from ``x^T`` written out first (an optimisation barrier keeps XLA from folding the transpose back into the
 product), so it becomes an ordinary row-major product. Forward and results are unchanged: the same sums, in another
 kernel (tests/test_networks.py checks values and gradients against ``jnp.dot``).
