@@ -8,10 +8,12 @@ recipe's defaults unless ``--sdpg_config`` / ``--d4pg_config`` say otherwise), t
 
 - ``runs.csv``: one row per run (mean, CVaR-0.1, min, risky events per episode over the evaluation episodes, and
   the critic's CVaR-0.1 at the initial states against the Monte-Carlo CVaR-0.1 of the discounted returns);
-- ``summary.csv`` / ``summary.md``: per task x agent x risk, mean and std over seeds;
+- ``summary.csv`` / ``summary.md``: per task x agent x risk (and settings and frames trained), mean and std over
+  seeds;
 - ``comparison.csv`` / ``comparison.md``: per task x agent x risk-averse spec x metric (return_mean,
   return_cvar_0.1, risk_events_per_episode), the difference risk-averse minus neutral (mean over the seeds both
-  have, paired by seed) and its 95% bootstrap interval over seeds (:func:`paired_bootstrap`);
+  have, paired by seed, only between runs of the same settings and frames: the ``frames`` column) and its 95%
+  bootstrap interval over seeds (:func:`paired_bootstrap`);
 - ``conditioned.csv`` / ``conditioned.md`` (with a risk range and fixed arms at its levels): each level of the
   conditioned actor against the fixed-level arm trained at it (``cvar0.25`` at 0.25; ``neutral`` at CVaR's level 1),
   the fixed arm's 95% bootstrap interval over seeds, a verdict, whether each curve is monotone in the level, and the
@@ -172,11 +174,12 @@ def late_markdown(late, comparison) -> str:
 
 def summarise(rows):
   summary = []
-  arm = lambda r: (r["task"], r["agent"], r.get("config", ""), r["risk"])
+  # one entry per arm and training budget: runs of one arm trained to different frames are never averaged together
+  arm = lambda r: (r["task"], r["agent"], r.get("config", ""), r["env_steps"], r["risk"])
   for key in sorted({arm(r) for r in rows}):
     group = [r for r in rows if arm(r) == key]
-    entry = {"task": key[0], "agent": key[1], "config": key[2], "risk": key[3], "seeds": len(group),
-             "env_steps": group[0]["env_steps"]}
+    entry = {"task": key[0], "agent": key[1], "config": key[2], "risk": key[4], "seeds": len(group),
+             "env_steps": key[3]}
     for metric in METRICS:
       values = np.array([r[metric] for r in group], np.float64)
       entry[f"{metric}_mean"] = float(values.mean())

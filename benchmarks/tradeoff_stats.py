@@ -114,25 +114,26 @@ MIN_SEEDS = 3
 def compare(rows, baseline: str = "neutral", metrics=COMPARED, num_resamples: int = 10000):
   """Rows of comparison.csv: for each (task, agent, risk != baseline, metric), risk minus baseline over the seeds
   that both have, paired by seed (the same seed trains both in the same environment draws), each agent's arms
-  paired only within one ``config`` (:func:`config_changes`; rows without one count as the recipe)."""
+  paired only within one ``config`` (:func:`config_changes`; rows without one count as the recipe) and one training
+  budget (``env_steps``, the frames each run trained; the row's ``frames``; rows without one count as one budget)."""
   out = []
-  arm = lambda r: (r["task"], r["agent"], r.get("config", ""), r["risk"])
+  arm = lambda r: (r["task"], r["agent"], r.get("config", ""), r.get("env_steps", ""), r["risk"])
   first = {}
   for r in rows:
     first.setdefault(r["risk"], len(first))   # risks in the order the rows first show them (the sweep's --risks)
-  keys = sorted({arm(r) for r in rows}, key=lambda k: (k[0], k[1], k[2], k[3] == baseline, first[k[3]]))
-  for task, agent, config, risk_spec in keys:
+  keys = sorted({arm(r) for r in rows}, key=lambda k: (k[0], k[1], k[2], str(k[3]), k[4] == baseline, first[k[4]]))
+  for task, agent, config, frames, risk_spec in keys:
     if risk_spec == baseline:
       continue
-    base = {r["seed"]: r for r in rows if arm(r) == (task, agent, config, baseline)}
-    other = {r["seed"]: r for r in rows if arm(r) == (task, agent, config, risk_spec)}
+    base = {r["seed"]: r for r in rows if arm(r) == (task, agent, config, frames, baseline)}
+    other = {r["seed"]: r for r in rows if arm(r) == (task, agent, config, frames, risk_spec)}
     seeds = sorted(set(base) & set(other))
     if not seeds:
       continue
     for metric in metrics:
       diff, low, high = paired_bootstrap([other[s][metric] - base[s][metric] for s in seeds], num_resamples)
-      out.append({"task": task, "agent": agent, "config": config, "risk": risk_spec, "metric": metric,
-                  "seeds": len(seeds),
+      out.append({"task": task, "agent": agent, "config": config, "frames": frames, "risk": risk_spec,
+                  "metric": metric, "seeds": len(seeds),
                   "baseline_mean": float(np.mean([base[s][metric] for s in seeds])),
                   "risk_mean": float(np.mean([other[s][metric] for s in seeds])),
                   "difference": diff, "ci_low": low, "ci_high": high,
@@ -209,7 +210,8 @@ def late_rows(task, agent, risk_spec, seed, workdir, start_fraction: float):
   # a task without risky events has no risk_events_mean column: nan, as collect() gives
   mean = lambda key: float(np.mean([float(r.get(key) or "nan") for r in late]))
   return [{"task": task, "agent": agent, "config": config_changes(workdir), "risk": risk_spec, "seed": int(seed),
-           "from_frames": min(int(r["env_steps"]) for r in late), "to_frames": last, "evaluations": len(late),
+           "env_steps": sweep.finished_steps(workdir), "from_frames": min(int(r["env_steps"]) for r in late),
+           "to_frames": last, "evaluations": len(late),
            "return_mean": mean("return_mean"), "return_cvar_0.1": mean("return_cvar_0.1"),
            "risk_events_per_episode": mean("risk_events_mean")}]
 
@@ -220,11 +222,12 @@ def agent_label(row) -> str:
 
 
 def comparison_markdown(comparison) -> str:
-  lines = ["| task | agent | risk | metric | seeds | neutral | risk-averse | difference | 95% interval |",
-           "|---|---|---|---|---|---|---|---|---|"]
+  lines = ["| task | agent | frames | risk | metric | seeds | neutral | risk-averse | difference | 95% interval |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
   for c in comparison:
     mark = " *" if c["excludes_zero"] else ""
-    lines.append(f"| {c['task']} | {agent_label(c)} | {c['risk']} | {c['metric']} | {c['seeds']} | "
+    lines.append(f"| {c['task']} | {agent_label(c)} | {c.get('frames', '')} | {c['risk']} | {c['metric']} | "
+                 f"{c['seeds']} | "
                  f"{c['baseline_mean']:.2f} | {c['risk_mean']:.2f} | {c['difference']:+.2f}{mark} | "
                  f"[{c['ci_low']:+.2f}, {c['ci_high']:+.2f}] |")
   return "\n".join(lines) + ("\n\n(* the interval excludes 0; paired by seed, percentile bootstrap over seeds; "

@@ -248,7 +248,9 @@ def test_collecting_archived_runs_writes_the_final_and_the_late_comparison(tmp_p
   assert len(expected) == 3
   assert [(r["metric"], float(r["difference"])) for r in late] == [(e["metric"], e["difference"]) for e in expected]
   assert "30000-50000 (3 evaluations)" in (out / "late.md").read_text()
-  assert "| point_mass_cliff | d4pg | cvar0.1 | risk_events_per_episode | 3 |" in (out / "comparison.md").read_text()
+  # the runs' 50k frames (eval_report.json's env_steps) in the frames column
+  assert "| point_mass_cliff | d4pg | 50000 | cvar0.1 | risk_events_per_episode | 3 |" in (
+      out / "comparison.md").read_text()
 
 
 def test_config_changes_name_what_differs_from_the_recipe_and_keep_configs_apart(tmp_path):
@@ -282,4 +284,24 @@ def test_config_changes_name_what_differs_from_the_recipe_and_keep_configs_apart
   table = stats.compare(rows, num_resamples=200)
   assert {(c["config"], c["metric"], c["difference"]) for c in table} == {
       ("a", "return_mean", 5.0), ("a", "return_cvar_0.1", 5.0), ("a", "risk_events_per_episode", -1.0)}
-  assert "| pm | sdpg (a) | cvar0.1 | return_mean | 3 |" in stats.comparison_markdown(table)
+  assert "| pm | sdpg (a) |  | cvar0.1 | return_mean | 3 |" in stats.comparison_markdown(table)   # no frames given
+
+
+def test_compare_pairs_only_runs_of_one_training_budget():
+  """One task and agent trained to two budgets (D4PG's graded arms at 200k frames, SDPG's at 300k, or a run continued
+  further): each risk-averse arm is paired with the neutral arm of its own budget, and the row names its frames."""
+  stats = load_module()
+  rows = [dict(_row("pm", "sdpg", "neutral", s, 100.0, 0.0, 2.0), env_steps=200000) for s in range(3)]
+  rows += [dict(_row("pm", "sdpg", "cvar0.1", s, 90.0, 30.0, 1.0), env_steps=200000) for s in range(3)]
+  rows += [dict(_row("pm", "sdpg", "neutral", s, 120.0, 10.0, 1.5), env_steps=300000) for s in range(3)]
+  rows += [dict(_row("pm", "sdpg", "cvar0.1", s, 125.0, 60.0, 0.5), env_steps=300000) for s in range(3)]
+  table = stats.compare(rows, num_resamples=200)
+  # 200k: 90 - 100 = -10, 30 - 0 = +30, 1 - 2 = -1; 300k: 125 - 120 = +5, 60 - 10 = +50, 0.5 - 1.5 = -1.
+  assert {(c["frames"], c["metric"], c["difference"]) for c in table} == {
+      (200000, "return_mean", -10.0), (200000, "return_cvar_0.1", 30.0), (200000, "risk_events_per_episode", -1.0),
+      (300000, "return_mean", 5.0), (300000, "return_cvar_0.1", 50.0), (300000, "risk_events_per_episode", -1.0)}
+  assert "| pm | sdpg | 300000 | cvar0.1 | return_cvar_0.1 | 3 | 10.00 | 60.00 | +50.00 * |" in (
+      stats.comparison_markdown(table))
+  # a 300k cvar0.1 arm with no 300k neutral arm is not paired with the 200k one
+  assert not stats.compare([r for r in rows if not (r["risk"] == "neutral" and r["env_steps"] == 300000)
+                            and not (r["env_steps"] == 200000 and r["risk"] == "cvar0.1")], num_resamples=50)
