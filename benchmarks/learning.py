@@ -38,7 +38,9 @@ from absl import app, flags
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # Copied per run (source in the run folder -> name in the results): its outputs and, where launch/evaluate.py was
 # run on it (default --out), the evaluation report.
-RAW_FILES = {name: name for name in ("config.json", "eval.csv", "train.csv", "learner.csv", "eval_report.json")}
+# meta.json: a peer run's (benchmarks/peer_learning.py) training seconds and versions
+RAW_FILES = {name: name for name in ("config.json", "eval.csv", "train.csv", "learner.csv", "eval_report.json",
+                                     "meta.json")}
 RAW_FILES["evaluation/report.json"] = "evaluation_report.json"
 RUN_NAME = re.compile(r"^(?P<agent>[a-z0-9_]+)_(?P<risk>[^_]+)_seed(?P<seed>\d+)$")  # the inverse of sweep.run_name
 

@@ -95,6 +95,8 @@ def test_cli_writes_every_result(sweep, tmp_path):
   os.makedirs(os.path.join(sweep[0], "walker_walk", "sdpg_neutral_seed0", "evaluation"))
   with open(os.path.join(sweep[0], "walker_walk", "sdpg_neutral_seed0", "evaluation", "report.json"), "w") as f:
     json.dump({"policy": {"saturated_action_fraction": 0.5}}, f)
+  with open(os.path.join(sweep[0], "walker_walk", "sdpg_neutral_seed0", "meta.json"), "w") as f:
+    json.dump({"seconds": 900.0}, f)   # what a peer run writes (benchmarks/peer_learning.py): archived too
   result = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks", "learning.py"), f"--sweep_dir={sweep[0]}",
                            f"--out_dir={out}", f"--reference={sweep[1]}", "--budgets=10000,30000",
                            "--sac_reference="],
@@ -103,7 +105,8 @@ def test_cli_writes_every_result(sweep, tmp_path):
   for name in ("evaluations.csv", "budgets.csv", "budgets.md", "learning_curves.png", "meta.json",
                "runs/walker_walk/sdpg_neutral_seed0/config.json",
                "runs/walker_walk/sdpg_neutral_seed0/eval.csv",
-               "runs/walker_walk/sdpg_neutral_seed0/evaluation_report.json"):
+               "runs/walker_walk/sdpg_neutral_seed0/evaluation_report.json",
+               "runs/walker_walk/sdpg_neutral_seed0/meta.json"):
     assert os.path.exists(os.path.join(out, name)), name
   with open(os.path.join(out, "evaluations.csv")) as f:
     assert len(list(csv.DictReader(f))) == 8
