@@ -228,7 +228,8 @@ def plot(rows, out):
       ax.set_xlabel("mean return (100 episodes)")
       ax.set_ylabel("CVaR-0.1 of return")
       shown = agent_label({"agent": agent, "config": configs[0]}) if len(configs) == 1 else agent
-      ax.set_title(f"{task}, {shown} (marker: seed)", fontsize=9)
+      frames = "/".join(f"{n // 1000}k" for n in sorted({r["env_steps"] for r in panel}))   # its runs' budgets
+      ax.set_title(f"{task}" + (f", {frames} frames" if frames else "") + f" (marker: seed)\n{shown}", fontsize=9)
       if ax.collections:   # this panel got a scatter
         ax.legend(fontsize=8)
       else:
