@@ -6,7 +6,8 @@
 # paired only within one agent's settings and frames (the table's config and frames columns), so the mixed budgets
 # never meet. Writes OUT (default benchmarks/results/risk_tradeoff_ar1): comparison.csv/md, late.csv/md,
 # summary.csv/md, runs.csv, tradeoff.png, learning_curves.png, settings.json, and every run's archive in OUT/runs.
-# Usage: bash benchmarks/risk_table.sh   (PY=<python> to choose the interpreter; about 3 minutes)
+# Usage: bash benchmarks/risk_table.sh   (PY=<python> to choose the interpreter; seconds on a quiet machine, the plots
+# most of it)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
@@ -25,6 +26,7 @@ done
 # risk_tradeoff.py re-evaluates a report older than its run's eval_report.json (a run resumed after its report):
 # the archives have no checkpoints to evaluate, so their reports are marked as the newer files.
 find "$tmp" -path '*/evaluation/report.json' -exec touch {} +
+# --num_steps only sets what a run would train to; with --train=false each row reports the frames its run trained.
 "$PY" benchmarks/risk_tradeoff.py --tasks=point_mass_cliff_steep,cheetah_run_graded --agents=d4pg,sdpg \
   --risks=neutral,cvar0.1,wang-0.75 --seeds=0,1,2,3,4 --num_steps=50000,200000 \
   --runs="$tmp/cliff,$tmp/graded" --out="$OUT" --train=false

@@ -54,9 +54,9 @@ from absl import app, flags
 
 from sdpg_control.experiments import cores, sweep
 
-from tradeoff_stats import (agent_label, collect, compare, comparison_markdown, conditioned_markdown,  # noqa: E402
-                            conditioned_vs_fixed, is_range, level_curves, level_spec, per_task, read_csv,
-                            late_rows, split_arm, split_level, training_cost)
+from tradeoff_stats import (agent_label, arm_key, collect, compare, comparison_markdown,  # noqa: E402
+                            conditioned_markdown, conditioned_vs_fixed, is_range, level_curves, level_spec, per_task,
+                            read_csv, late_rows, split_arm, split_level, training_cost)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -174,10 +174,9 @@ def late_markdown(late, comparison) -> str:
 
 def summarise(rows):
   summary = []
-  # one entry per arm and training budget: runs of one arm trained to different frames are never averaged together
-  arm = lambda r: (r["task"], r["agent"], r.get("config", ""), r["env_steps"], r["risk"])
-  for key in sorted({arm(r) for r in rows}):
-    group = [r for r in rows if arm(r) == key]
+  # one entry per arm (arm_key: settings and frames too): runs trained to different frames are never averaged together
+  for key in sorted({arm_key(r) for r in rows}):
+    group = [r for r in rows if arm_key(r) == key]
     entry = {"task": key[0], "agent": key[1], "config": key[2], "risk": key[4], "seeds": len(group),
              "env_steps": key[3]}
     for metric in METRICS:

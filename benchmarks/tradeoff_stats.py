@@ -111,22 +111,28 @@ def paired_bootstrap(differences, num_resamples: int = 10000, level: float = 0.9
 MIN_SEEDS = 3
 
 
+def arm_key(row):
+  """(task, agent, config, frames, risk): what makes runs one arm, whose seeds are averaged (``summary.csv``) and
+  paired with another arm's (:func:`compare`): the same settings (:func:`config_changes`; "" is the recipe) and the
+  same training budget (``env_steps``; "" where a row has none)."""
+  return row["task"], row["agent"], row.get("config", ""), row.get("env_steps", ""), row["risk"]
+
+
 def compare(rows, baseline: str = "neutral", metrics=COMPARED, num_resamples: int = 10000):
   """Rows of comparison.csv: for each (task, agent, risk != baseline, metric), risk minus baseline over the seeds
-  that both have, paired by seed (the same seed trains both in the same environment draws), each agent's arms
-  paired only within one ``config`` (:func:`config_changes`; rows without one count as the recipe) and one training
-  budget (``env_steps``, the frames each run trained; the row's ``frames``; rows without one count as one budget)."""
+  that both have, paired by seed (the same seed trains both in the same environment draws), each arm paired only
+  with the baseline of its own settings and frames (:func:`arm_key`; the row's ``config`` and ``frames``)."""
   out = []
-  arm = lambda r: (r["task"], r["agent"], r.get("config", ""), r.get("env_steps", ""), r["risk"])
   first = {}
   for r in rows:
     first.setdefault(r["risk"], len(first))   # risks in the order the rows first show them (the sweep's --risks)
-  keys = sorted({arm(r) for r in rows}, key=lambda k: (k[0], k[1], k[2], str(k[3]), k[4] == baseline, first[k[4]]))
+  keys = sorted({arm_key(r) for r in rows},
+                key=lambda k: (k[0], k[1], k[2], str(k[3]), k[4] == baseline, first[k[4]]))
   for task, agent, config, frames, risk_spec in keys:
     if risk_spec == baseline:
       continue
-    base = {r["seed"]: r for r in rows if arm(r) == (task, agent, config, frames, baseline)}
-    other = {r["seed"]: r for r in rows if arm(r) == (task, agent, config, frames, risk_spec)}
+    base = {r["seed"]: r for r in rows if arm_key(r) == (task, agent, config, frames, baseline)}
+    other = {r["seed"]: r for r in rows if arm_key(r) == (task, agent, config, frames, risk_spec)}
     seeds = sorted(set(base) & set(other))
     if not seeds:
       continue

@@ -303,5 +303,5 @@ def test_compare_pairs_only_runs_of_one_training_budget():
   assert "| pm | sdpg | 300000 | cvar0.1 | return_cvar_0.1 | 3 | 10.00 | 60.00 | +50.00 * |" in (
       stats.comparison_markdown(table))
   # a 300k cvar0.1 arm with no 300k neutral arm is not paired with the 200k one
-  assert not stats.compare([r for r in rows if not (r["risk"] == "neutral" and r["env_steps"] == 300000)
-                            and not (r["env_steps"] == 200000 and r["risk"] == "cvar0.1")], num_resamples=50)
+  unmatched = [r for r in rows if (r["risk"], r["env_steps"]) in {("neutral", 200000), ("cvar0.1", 300000)}]
+  assert not stats.compare(unmatched, num_resamples=50)
