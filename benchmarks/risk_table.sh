@@ -1,18 +1,18 @@
 #!/usr/bin/env bash
 # The README's one risk trade-off table (issue 16), collected without training from the archived runs of the
 # settings it reports: both agents on point_mass_cliff_steep (50k frames, SDPG with n_step=10) and D4PG on
-# cheetah_run_graded (200k frames), from benchmarks/results/risk_tradeoff_ar1/runs/; SDPG on cheetah_run_graded
+# cheetah_run_graded (200k frames), from benchmarks/results/risk_tradeoff/runs/; SDPG on cheetah_run_graded
 # (300k frames, n_step=10,noise_mode=add,quantile_levels=noise), from the two archives of that trial. Arms are
 # paired only within one agent's settings and frames (the table's config and frames columns), so the mixed budgets
-# never meet. Writes OUT (default benchmarks/results/risk_tradeoff_ar1): comparison.csv/md, late.csv/md,
+# never meet. Writes OUT (default benchmarks/results/risk_tradeoff): comparison.csv/md, late.csv/md,
 # summary.csv/md, runs.csv, tradeoff.png, learning_curves.png, settings.json, and every run's archive in OUT/runs.
 # Usage: bash benchmarks/risk_table.sh   (PY=<python> to choose the interpreter; seconds on a quiet machine, the plots
 # most of it)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
-OUT=${OUT:-benchmarks/results/risk_tradeoff_ar1}
-SOURCE=benchmarks/results/risk_tradeoff_ar1/runs
+OUT=${OUT:-benchmarks/results/risk_tradeoff}
+SOURCE=benchmarks/results/risk_tradeoff/runs
 GRADED_SDPG="benchmarks/results/risk_tradeoff_graded_noise_300k/runs benchmarks/results/risk_tradeoff_graded_noise_300k_neutral/runs"
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
