@@ -155,10 +155,13 @@ def test_distorted_noise_of_a_conditioned_actor_takes_each_rows_level():
   np.testing.assert_allclose(q[..., 0], [[-1.95996] * 3, [0.0] * 3], atol=1e-4)
 
 
-@pytest.mark.parametrize("b, n, d, h", [(16, 51, 1, 64), (13, 7, 3, 20), (5, 9, 1, 12)])
-def test_chunked_head_equals_autodiff_reference_values_and_gradients(b, n, d, h):
+@pytest.mark.parametrize("b, n, d, h, unroll", [(16, 51, 1, 64, 1), (13, 7, 3, 20, 1), (5, 9, 1, 12, 1),
+                                                (40, 9, 1, 12, 2), (40, 9, 1, 12, True)])
+def test_chunked_head_equals_autodiff_reference_values_and_gradients(b, n, d, h, unroll, monkeypatch):
   # 16 = two chunks of 8; 13 and 5 are not multiples of the chunk (padded rows must not leak into values or grads).
+  # 40 = five chunks: two per loop iteration leaves a remainder of one; True writes all five out.
   assert networks_lib.HEAD_CHUNK == 8
+  monkeypatch.setattr(networks_lib, "HEAD_UNROLL", unroll)
   keys = jax.random.split(jax.random.PRNGKey(b), 5)
   base = jax.random.normal(keys[0], (b, h))
   w_q = jax.random.normal(keys[1], (d, h)).at[:, :3].set(0.0)  # include units that ignore the noise

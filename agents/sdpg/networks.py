@@ -43,6 +43,13 @@ class SDPGNetworks(NamedTuple):
 # (benchmarks/sdpg_head_chunk.py, 2-core CPU, D4PG 13.6 ms alongside): chunks of 2 / 4 / 8 / 16 / 32 / 256 took
 # 17.0 / 16.8 / 15.9 / 18.3 / 20.4 / 43.9 ms per update.
 HEAD_CHUNK = 8
+# Chunks per iteration of the loop over them (``jax.lax.scan``'s ``unroll``; 1 is ``jax.lax.map``, True the whole
+# loop written out). Fewer iterations gained nothing measurable on the recipe's twin update (AVX-512 host, one pinned
+# process, runs paused; benchmarks/results/sdpg_head_unroll.json): medians of 3 repeats, chunk 8 at unroll 1 / 2 / 4
+# 17.91 / 15.46 / 16.70 ms, chunk 16 15.38 / 15.95 / 17.20 ms, each setting's three repeats 1.5-3.0 ms apart (D4PG's
+# 1.7); the whole loop written out (True) was not timed, its compile too slow to be a default. So the default stays
+# one chunk per iteration.
+HEAD_UNROLL = 1
 
 
 def _pre_activations(base, q, w_q):
@@ -53,14 +60,15 @@ def _pre_activations(base, q, w_q):
 
 
 def _chunked(fn, *arrays):
-  """``fn`` over chunks of HEAD_CHUNK transitions (``jax.lax.map``): arrays [B, ...] -> fn's outputs [B / C, C, ...].
+  """``fn`` over chunks of HEAD_CHUNK transitions (a ``jax.lax.scan``): arrays [B, ...] -> fn's outputs [B / C, C, ...].
 
   A batch that is not a multiple of the chunk is padded with zeros; callers drop the padded rows."""
   batch = arrays[0].shape[0]
   pad = -batch % HEAD_CHUNK
   chunks = [jnp.pad(x, ((0, pad),) + ((0, 0),) * (x.ndim - 1)).reshape((-1, HEAD_CHUNK) + x.shape[1:])
             for x in arrays]
-  return jax.lax.map(lambda xs: fn(*xs), chunks)
+  _, out = jax.lax.scan(lambda carry, xs: (carry, fn(*xs)), None, chunks, unroll=HEAD_UNROLL)
+  return out
 
 
 def _unchunk(x, batch):
