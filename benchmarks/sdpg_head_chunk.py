@@ -7,8 +7,9 @@
 ``agents.sdpg.networks.generator_head`` evaluates its [chunk, n, H] per-sample tensors over chunks of
 ``HEAD_CHUNK`` transitions, ``HEAD_UNROLL`` chunks per iteration of their loop; a chunk of the whole batch (256) is
 the unchunked head. Each setting is compiled with its chunk size and unroll, then all settings and D4PG are timed in
-turn within every repeat (same machine load); medians are reported. Widths, batch and spec as ``learner_speed.py`` (``--preset=paper``, 400-300), or the recipe's
-(``--preset=control``), with ``--config`` overrides for SDPG (``launch/run.py --config``).
+turn within every repeat (same machine load); medians are reported. Widths, batch and spec as ``learner_speed.py``
+(``--preset=paper``, 400-300), or the recipe's (``--preset=control``), with ``--config`` overrides for SDPG
+(``launch/run.py --config``).
 """
 import dataclasses
 import json
