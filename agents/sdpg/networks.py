@@ -47,8 +47,7 @@ HEAD_CHUNK = 8
 # loop written out). Fewer iterations gained nothing measurable on the recipe's twin update (AVX-512 host, one pinned
 # process, runs paused; benchmarks/results/sdpg_head_unroll.json): medians of 3 repeats, chunk 8 at unroll 1 / 2 / 4
 # 17.91 / 15.46 / 16.70 ms, chunk 16 15.38 / 15.95 / 17.20 ms, each setting's three repeats 1.5-3.0 ms apart (D4PG's
-# 1.7); the whole loop written out (True) was not timed, its compile too slow to be a default. So the default stays
-# one chunk per iteration.
+# 1.7); the whole loop written out (True) was not timed. So the default stays one chunk per iteration.
 HEAD_UNROLL = 1
 
 
