@@ -11,7 +11,8 @@ each a fresh process timing ``--steps`` frames after ``--warmup``. ``--setting=p
 (our paper preset); ``recipe``: 256-256 (our control preset; SBX with the same widths). ``--action_repeat``
 (default: the preset's, 1 for both since 2026-12-22; the earlier recipe JSONs are at 2) holds each action k frames on
 both sides, SBX with k gradient steps per agent step (1 update per frame either way). Written: the JSON (every measurement) and a Markdown table beside it (median and
-range over rounds of each agent's frames/s and of each ratio ours / peer). ``--cpu=N`` pins every measured process
+range over rounds of each agent's frames/s and of each ratio ours / peer; then each agent's milliseconds per frame
+inside its updates and outside them, :func:`time_split`). ``--cpu=N`` pins every measured process
 to core N (as the learning sweeps run: one process per core), without it XLA's pool spans every core. Run it on a
 quiet machine: nothing else may run meanwhile.
 """
@@ -93,7 +94,9 @@ def measure(agent: str) -> tuple[float, dict]:
                f"--setting={FLAGS.setting}", f"--action_repeat={action_repeat()}"]
     result = subprocess.run(command, capture_output=True, text=True, check=True, env=env,
                             preexec_fn=cores.preexec(FLAGS.cpu))
-    return float(json.loads(result.stdout.strip().splitlines()[-1])["env_steps_per_second"]), {}
+    line = json.loads(result.stdout.strip().splitlines()[-1])
+    return float(line["env_steps_per_second"]), {key: line[key] for key in ("update_seconds", "wall_seconds", "updates")
+                                                 if key in line}
   with tempfile.TemporaryDirectory() as tmp:
     out = os.path.join(tmp, "loop.json")
     preset = "paper" if FLAGS.setting == "paper" else "control"
@@ -127,11 +130,29 @@ def summary(measurements: list[dict]) -> dict:
   return out
 
 
-def markdown(table: dict) -> str:
+def time_split(measurements: list[dict], steps: int) -> dict:
+  """Where each agent's frames went: the median over rounds of its milliseconds per timed frame inside its updates
+  (ours: the learner's ``step_many``, replay sampling included; SBX: ``model.train``, SB3's sampling included) and
+  outside them (the environment, acting, the loop), from the measurements that carry ``update_seconds``."""
+  out = {}
+  for agent in dict.fromkeys(m["agent"] for m in measurements):
+    rows = [m for m in measurements if m["agent"] == agent and "update_seconds" in m]
+    if rows:
+      out[agent] = {"update_ms_per_frame": float(np.median([1e3 * m["update_seconds"] / steps for m in rows])),
+                    "rest_ms_per_frame": float(np.median([1e3 * (m["wall_seconds"] - m["update_seconds"]) / steps
+                                                          for m in rows]))}
+  return out
+
+
+def markdown(table: dict, split: dict = None) -> str:
   lines = ["| what | median | range |", "|---|---|---|"]
   for name, s in table.items():
     unit = "x" if "/" in name else " env steps/s"
     lines.append(f"| {name} | {s['median']:.2f}{unit} | {s['min']:.2f} - {s['max']:.2f} |")
+  if split:
+    lines += ["", "| agent | ms per frame in updates | ms per frame outside them |", "|---|---|---|"]
+    lines += [f"| {agent} | {s['update_ms_per_frame']:.2f} | {s['rest_ms_per_frame']:.2f} |"
+              for agent, s in split.items()]
   return "\n".join(lines) + "\n"
 
 
@@ -154,11 +175,12 @@ def main(argv):
       speed, split = measure(agent)
       measurements.append({"round": k, "agent": agent, "env_steps_per_second": speed, **split})
       print(f"round {k}: {agent} {speed:.1f} env steps/s", flush=True)
-  table = summary(measurements)
-  result = {"task": FLAGS.task, "setting": FLAGS.setting, "action_repeat": action_repeat(), "warmup": FLAGS.warmup, "steps": FLAGS.steps, "rounds": FLAGS.rounds, "cpu": FLAGS.cpu,
-            "date": time.strftime("%Y-%m-%d"), "measurements": measurements, "summary": table}
-  sweep.write_result(FLAGS.out, result, markdown(table))
-  print(markdown(table))
+  table, split = summary(measurements), time_split(measurements, FLAGS.steps)
+  result = {"task": FLAGS.task, "setting": FLAGS.setting, "action_repeat": action_repeat(), "warmup": FLAGS.warmup,
+            "steps": FLAGS.steps, "rounds": FLAGS.rounds, "cpu": FLAGS.cpu, "date": time.strftime("%Y-%m-%d"),
+            "measurements": measurements, "summary": table, "time_split": split}
+  sweep.write_result(FLAGS.out, result, markdown(table, split))
+  print(markdown(table, split))
 
 
 if __name__ == "__main__":

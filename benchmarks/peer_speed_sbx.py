@@ -6,7 +6,9 @@ Default (``--setting=paper``): 400-300 networks, batch 256, 1 update per env ste
 learning after 1000 transitions, no action repeat, Gaussian exploration 0.1: the same widths, batch, replay ratio and
 warm-up as our paper preset in benchmarks/loop_speed.py. ``--setting=recipe``: 256-256 networks, our recipe's.
 ``--action_repeat`` (default 1): k > 1 holds each action k frames and sums the rewards (a wrapper), with k gradient
-steps per agent step (1 per frame); the recipe had 2 until 2026-12-22, the earlier recipe JSONs were measured so. Prints one JSON line: frames (env steps) per second over the ``--steps`` frames after ``--warmup``.
+steps per agent step (1 per frame); the recipe had 2 until 2026-12-22, the earlier recipe JSONs were measured so. Prints one JSON line: frames (env steps) per second over the ``--steps`` frames after ``--warmup``, and
+the seconds of that window spent inside ``model.train`` (``update_seconds``: the updates with SB3's replay sampling;
+``train`` reads its losses back with ``.item()``, so each call has finished when it returns) and the updates run.
 """
 import argparse
 import json
@@ -61,7 +63,17 @@ def main():
   model = algo("MlpPolicy", env, seed=0, verbose=0, learning_rate=1e-3, batch_size=256, learning_starts=1000,
                train_freq=1, gradient_steps=repeat, policy_kwargs={"net_arch": widths},
                action_noise=NormalActionNoise(np.zeros(dim), 0.1 * np.ones(dim)))
-  marks = {}
+  marks = {"update_seconds": 0.0, "updates": 0}
+  train = model.train
+
+  def timed_train(gradient_steps, batch_size):
+    start = time.perf_counter()
+    train(gradient_steps=gradient_steps, batch_size=batch_size)
+    if "start" in marks:
+      marks["update_seconds"] += time.perf_counter() - start
+      marks["updates"] += gradient_steps
+
+  model.train = timed_train   # SB3's learn() calls self.train(...): the instance attribute comes first
 
   class Clock(BaseCallback):
     def _on_step(self):
@@ -72,7 +84,8 @@ def main():
   model.learn(total_timesteps=(args.warmup + args.steps) // repeat, callback=Clock(), progress_bar=False)
   seconds = time.perf_counter() - marks["start"]
   print(json.dumps({"agent": f"sbx_{args.algo}", "setting": args.setting, "action_repeat": repeat, "env_steps": args.steps, "seconds": seconds,
-                    "env_steps_per_second": args.steps / seconds, "sbx": sbx.__version__}))
+                    "env_steps_per_second": args.steps / seconds, "update_seconds": marks["update_seconds"],
+                    "updates": marks["updates"], "wall_seconds": seconds, "sbx": sbx.__version__}))
 
 
 if __name__ == "__main__":

@@ -40,3 +40,26 @@ def test_a_core_this_process_may_not_use_is_refused_by_name():
                           cwd=ROOT)
   assert result.returncode != 0
   assert f"--cpu={bad}: not a core this process may use; allowed: " in result.stderr
+
+
+def test_the_time_split_is_the_median_milliseconds_per_frame_in_and_outside_the_updates():
+  code = f"""
+import importlib.util, json
+spec = importlib.util.spec_from_file_location("peer_speed", {SCRIPT!r})
+m = importlib.util.module_from_spec(spec); spec.loader.exec_module(m)
+rows = [{{"agent": "sbx_td3", "update_seconds": 5.0, "wall_seconds": 7.0}},
+        {{"agent": "sbx_td3", "update_seconds": 4.0, "wall_seconds": 7.5}},
+        {{"agent": "sbx_td3", "update_seconds": 6.0, "wall_seconds": 8.0}},
+        {{"agent": "d4pg", "update_seconds": 6.0, "wall_seconds": 7.0}},
+        {{"agent": "old", "env_steps_per_second": 100.0}}]
+split = m.time_split(rows, 1000)
+print(json.dumps([split, "ms per frame in updates" in m.markdown({{}}, split)]))
+"""
+  result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
+  import json
+  split, has_table = json.loads(result.stdout.strip().splitlines()[-1])
+  # sbx_td3 over 1000 frames: updates 5.0, 4.0, 6.0 s -> median 5.0 s -> 5.0 ms per frame; outside them 7.0 - 5.0 = 2.0,
+  # 7.5 - 4.0 = 3.5, 8.0 - 6.0 = 2.0 s -> median 2.0 ms. d4pg: 6.0 ms and 1.0 ms. "old" carries no split: left out.
+  assert split == {"sbx_td3": {"update_ms_per_frame": 5.0, "rest_ms_per_frame": 2.0},
+                   "d4pg": {"update_ms_per_frame": 6.0, "rest_ms_per_frame": 1.0}}
+  assert has_table
