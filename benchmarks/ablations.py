@@ -69,9 +69,11 @@ def row_config_flag(row: dict, agent: str):
 
 
 def row_runs(name: str, row: dict) -> list[dict]:
-  """Row ``name``'s evaluation rows: its live sweep's runs, and the archived copies of runs the sweep lacks."""
+  """Row ``name``'s evaluation rows: its live sweep's finished runs, and the archived copies of runs the sweep lacks
+  finished. A live run still training (``learning.unfinished``) is left out, so it is neither in the table nor
+  archived (over a finished copy, if the archive has one: that copy is read instead)."""
   live_dir, archive_dir = row_dir(name, row), os.path.join(FLAGS.table_dir, "runs", name)
-  runs = learning.read_runs(live_dir) if os.path.isdir(live_dir) else []
+  runs = learning.read_runs(live_dir, skipped=[]) if os.path.isdir(live_dir) else []
   key = lambda r: (r["task"], r["agent"], r["risk"], r["seed"])
   live = {key(r) for r in runs}
   if os.path.isdir(archive_dir):

@@ -81,9 +81,18 @@ def parse_sweeps(main_dir: str, extra: list[str]) -> list[tuple[str, str]]:
 
 def unfinished(run_dir: str, last_step: int) -> bool:
   """Whether a run is still training: no final report yet and its last evaluation before its config's ``num_steps``
-  (a folder without that field, such as an archived copy rebuilt from an eval.csv, counts as finished)."""
+  (a folder without that field, such as an archived copy rebuilt from an eval.csv, counts as finished). A peer's
+  folder (``benchmarks/peer_learning.py``: no config.json) is still training until its ``meta.json``, written last,
+  says ``num_steps`` and its last evaluation reached them."""
   if os.path.exists(os.path.join(run_dir, "eval_report.json")):
     return False
+  if not os.path.exists(os.path.join(run_dir, "config.json")):
+    try:
+      with open(os.path.join(run_dir, "meta.json")) as f:
+        num_steps = json.load(f).get("num_steps")
+    except (OSError, ValueError):
+      return True
+    return num_steps is not None and last_step < int(num_steps)
   try:
     with open(os.path.join(run_dir, "config.json")) as f:
       num_steps = json.load(f).get("experiment", {}).get("num_steps")

@@ -131,6 +131,18 @@ def test_runs_still_training_are_left_out_and_named(sweep):
   assert {(r["agent"], r["seed"]) for r in rows} == {("sdpg", 0), ("sdpg", 1), ("d4pg", 0), ("d4pg", 2)}
   # the fixture's runs have no num_steps in their config (archived copies): finished
   assert len(learning.read_runs(sweep_dir)) == len(rows) + 2   # without a skip list every run is read
+  # a peer's folder (benchmarks/peer_learning.py: no config.json) is training until its meta.json, written last
+  write_run(sweep_dir, "walker_walk", "sbxtd3_neutral_seed0", [5.0, 15.0])
+  peer = os.path.join(sweep_dir, "walker_walk", "sbxtd3_neutral_seed0")
+  os.remove(os.path.join(peer, "config.json"))
+  skipped = []
+  learning.read_runs(sweep_dir, skipped=skipped)
+  assert peer in skipped
+  with open(os.path.join(peer, "meta.json"), "w") as f:
+    json.dump({"algo": "td3", "num_steps": 10_000}, f)   # its evaluations reached 10k: finished
+  skipped = []
+  rows = learning.read_runs(sweep_dir, skipped=skipped)
+  assert peer not in skipped and ("sbxtd3", 0) in {(r["agent"], r["seed"]) for r in rows}
 
 
 def test_cli_rejects_a_missing_sweep(tmp_path):
@@ -233,6 +245,18 @@ def test_ablation_table_against_the_recipe(tmp_path):
                          capture_output=True, text=True, cwd=ROOT)
   assert again.returncode == 0, again.stderr[-2000:]
   assert "| slow | walker_walk | sdpg | 1 | 30.0 ± 0.0 | 20.0 ± 0.0 | -30.0 | recipe |" in (out / "ablations.md").read_text()
+  # the same seed trained again, still at frame 0 of its 20k: neither tabled nor archived over the finished copy,
+  # which is read instead
+  write_run(os.path.join(runs, "slow"), "walker_walk", "sdpg_neutral_seed0", [0.0])
+  with open(os.path.join(runs, "slow", "walker_walk", "sdpg_neutral_seed0", "config.json"), "w") as f:
+    json.dump({"experiment": {"task": "walker_walk", "num_steps": 20_000}}, f)
+  third = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks", "ablations.py"), f"--grid={grid}",
+                          f"--runs_dir={runs}", f"--recipe_dir={recipe}", f"--table_dir={out}"],
+                         capture_output=True, text=True, cwd=ROOT)
+  assert third.returncode == 0, third.stderr[-2000:]
+  assert "| slow | walker_walk | sdpg | 1 | 30.0 ± 0.0 | 20.0 ± 0.0 | -30.0 | recipe |" in (out / "ablations.md").read_text()
+  with open(out / "runs" / "slow" / "walker_walk" / "sdpg_neutral_seed0" / "eval.csv") as f:
+    assert [row["return_mean"] for row in csv.DictReader(f)] == ["0.0", "10.0", "30.0"]
   bad = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks", "ablations.py"), f"--grid={grid}",
                         f"--runs_dir={runs}", f"--recipe_dir={recipe}", f"--table_dir={out}", "--agents=ddpg"],
                        capture_output=True, text=True, cwd=ROOT)
