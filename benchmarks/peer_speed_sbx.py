@@ -83,7 +83,7 @@ def main():
 
   model.learn(total_timesteps=(args.warmup + args.steps) // repeat, callback=Clock(), progress_bar=False)
   seconds = time.perf_counter() - marks["start"]
-  print(json.dumps({"agent": f"sbx_{args.algo}", "setting": args.setting, "action_repeat": repeat, "env_steps": args.steps, "seconds": seconds,
+  print(json.dumps({"agent": f"sbx_{args.algo}", "setting": args.setting, "action_repeat": repeat, "env_steps": args.steps,
                     "env_steps_per_second": args.steps / seconds, "update_seconds": marks["update_seconds"],
                     "updates": marks["updates"], "wall_seconds": seconds, "sbx": sbx.__version__}))
 
